@@ -1,0 +1,98 @@
+"""From a duration, a style timeline and a seed to a sequence of 2D poses:
+GP noise -> numpy generator -> body units -> smoothing -> the requested fps."""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import DanceError
+from .latent import sample_gp_noise
+from .runtime import FRAMES_PER_STEP
+from .smoothing import smooth_poses
+from .timeline import frame_styles, step_styles
+from .skeleton import MID_HIP
+
+MIN_DURATION = 0.5
+DEFAULT_FPS = 24.0
+# The paper's per-frame box normalisation keeps no scale: boxes of real dancers are
+# about this many torso lengths across (diagonal), which is how it is mapped back.
+BBOX_DIAGONAL_TORSO = 2.6
+
+
+@dataclass
+class Dance:
+    poses: np.ndarray  # (N, 25, 2) float32, body units (x viewer's right, y up, torso lengths)
+    styles: np.ndarray  # (N,) style id per frame
+    style_names: list
+    fps: float
+    seed: int
+    duration: float
+
+    def save(self, path):
+        """Write the `python -m core generate` output file."""
+        np.savez(
+            path,
+            poses=self.poses.astype(np.float32),
+            fps=np.float64(self.fps),
+            styles=self.styles.astype(np.int64),
+            style_names=np.array(self.style_names),
+            seed=np.int64(self.seed),
+            duration=np.float64(self.duration),
+        )
+
+
+def to_body_units(poses, normalisation):
+    """Invert the training normalisation recorded in the weights' metadata."""
+    method = normalisation.get("method")
+    if method == "root_window":
+        return poses  # trained in body units already
+    if method == "bbox":
+        diagonal = float(normalisation.get("diagonal_torso", BBOX_DIAGONAL_TORSO))
+        out = (poses - 0.5) * diagonal
+        if normalisation.get("y_down", False):
+            out[..., 1] = -out[..., 1]
+        return out - out[0, MID_HIP]
+    raise DanceError(f"unknown normalisation '{method}' in the generator's metadata")
+
+
+def resample_frames(poses, fps_in, fps_out, num_frames):
+    """Linear interpolation of an already smooth sequence onto a new frame rate."""
+    if fps_in == fps_out and len(poses) >= num_frames:
+        return poses[:num_frames]
+    t_out = np.arange(num_frames) / float(fps_out)
+    src = np.clip(t_out * fps_in, 0, len(poses) - 1)
+    lo = np.floor(src).astype(np.int64)
+    hi = np.minimum(lo + 1, len(poses) - 1)
+    frac = (src - lo)[:, None, None].astype(poses.dtype)
+    return poses[lo] * (1 - frac) + poses[hi] * frac
+
+
+def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True):
+    """Generate a dance of `duration` seconds. `segments`: the style timeline (list of
+    core.timeline.Segment). Same seed and inputs give the same poses, bit for bit."""
+    duration = float(duration)
+    if not math.isfinite(duration) or duration < MIN_DURATION:
+        raise DanceError(f"the music is {duration:.2f} s long; a dance needs at least {MIN_DURATION} s")
+    fps_out = float(fps or runtime.fps)
+    if not (1.0 <= fps_out <= 240.0):
+        raise DanceError(f"fps {fps_out} is out of range: use 1 to 240 frames per second")
+    model_fps = runtime.fps
+    model_frames = math.ceil(duration * model_fps)
+    steps = max(1, math.ceil(model_frames / FRAMES_PER_STEP))
+    ids_model = frame_styles(segments, steps * FRAMES_PER_STEP, model_fps, runtime.style_names)
+    noise = sample_gp_noise(steps, runtime.noise_channels, rng=int(seed))
+    raw = runtime.forward(noise, step_styles(ids_model, FRAMES_PER_STEP, steps))
+    poses = to_body_units(raw[:model_frames + 1], runtime.meta.get("normalisation", {"method": "root_window"}))
+    if smooth:
+        poses = smooth_poses(poses, model_fps)
+    n_out = max(1, int(round(duration * fps_out)))
+    poses = resample_frames(poses, model_fps, fps_out, n_out).astype(np.float32)
+    return Dance(
+        poses=poses,
+        styles=frame_styles(segments, n_out, fps_out, runtime.style_names),
+        style_names=list(runtime.style_names),
+        fps=fps_out,
+        seed=int(seed),
+        duration=duration,
+    )

@@ -1,0 +1,175 @@
+"""Torch models of the paper: ST-GCN blocks, learnable graph up/down-sampling, the
+motion Generator and Discriminator (layer plan in method_facts.md).
+
+Tensors inside the networks are (batch, channels, time, nodes) as in ST-GCN; the
+public forward() of Generator and Discriminator speak poses (batch, frames, 25, 2).
+"""
+
+import torch
+from torch import nn
+
+from .graph import LEVELS, K_PARTITIONS, sampling_mask
+from .skeleton import NUM_JOINTS
+
+ARCHITECTURE_VERSION = 1
+FRAMES_PER_STEP = 16
+WINDOW_FRAMES = 64  # the discriminator's (and training's) clip length
+LEAKY_SLOPE = 0.01
+
+
+def _partitions(num_nodes):
+    return torch.from_numpy(LEVELS[num_nodes].partitions())
+
+
+class GraphSampling(nn.Module):
+    """Maps features between two levels of the pyramid: out_i = sum_k,j W_kij M_kij x_j,
+    with M the fixed 0/1 mask (same joint / 1-hop neighbour) and W learnable, shared over
+    channels and time. Up-sampling goes coarse -> fine, down-sampling fine -> coarse."""
+
+    def __init__(self, nodes_in, nodes_out):
+        super().__init__()
+        if nodes_out > nodes_in:
+            mask = sampling_mask(nodes_out, nodes_in)  # (2, V_out, V_in)
+        else:
+            mask = sampling_mask(nodes_in, nodes_out).transpose(0, 2, 1)
+        mask = torch.from_numpy(mask.copy())
+        self.register_buffer("mask", mask)
+        count = mask.sum(dim=(0, 2), keepdim=True).clamp(min=1.0)
+        self.weight = nn.Parameter(mask / count)  # starts as the mean of the covered nodes
+
+    def matrix(self):
+        return (self.weight * self.mask).sum(dim=0)  # (V_out, V_in)
+
+    def forward(self, x):
+        return torch.einsum("bctj,ij->bcti", x, self.matrix())
+
+
+class STGCNBlock(nn.Module):
+    """1x1 conv to out*K channels, sum over the K partitions, BN, LeakyReLU, temporal
+    conv, BN, residual, LeakyReLU. `padded=False` shortens time by kernel-1 (used by the
+    discriminator); its residual is then a mean over the same temporal window."""
+
+    def __init__(self, c_in, c_out, num_nodes, kernel_t, padded=True, final_activation=True):
+        super().__init__()
+        self.c_out = c_out
+        self.kernel_t = kernel_t
+        self.padded = padded
+        self.final_activation = final_activation
+        self.register_buffer("A", _partitions(num_nodes))
+        self.gcn = nn.Conv2d(c_in, c_out * K_PARTITIONS, kernel_size=1)
+        self.bn1 = nn.BatchNorm2d(c_out)
+        pad = (kernel_t - 1) // 2 if padded else 0
+        self.tcn = nn.Conv2d(c_out, c_out, kernel_size=(kernel_t, 1), padding=(pad, 0))
+        self.bn2 = nn.BatchNorm2d(c_out)
+        self.act = nn.LeakyReLU(LEAKY_SLOPE)
+        if c_in == c_out:
+            self.residual = None
+        else:
+            self.residual = nn.Sequential(nn.Conv2d(c_in, c_out, kernel_size=1), nn.BatchNorm2d(c_out))
+
+    def forward(self, x):
+        b, _, t, v = x.shape
+        y = self.gcn(x).view(b, K_PARTITIONS, self.c_out, t, v)
+        y = torch.einsum("bkctj,kij->bcti", y, self.A)
+        y = self.bn2(self.tcn(self.act(self.bn1(y))))
+        res = x if self.residual is None else self.residual(x)
+        if not self.padded and self.kernel_t > 1:
+            res = nn.functional.avg_pool2d(res, kernel_size=(self.kernel_t, 1), stride=1)
+        y = y + res
+        return self.act(y) if self.final_activation else y
+
+
+def scaled(channels, width):
+    return max(1, int(round(channels * width)))
+
+
+class Generator(nn.Module):
+    """GP noise (B, C_noise, T) + style id per latent step (B, T) -> poses (B, 16T, 25, 2)."""
+
+    def __init__(self, num_styles, width=1.0):
+        super().__init__()
+        c = lambda n: scaled(n, width)  # noqa: E731
+        self.num_styles = num_styles
+        self.width = width
+        self.noise_channels = c(512)
+        self.style_embedding = nn.Embedding(num_styles, c(512))
+        self.block1 = STGCNBlock(self.noise_channels + c(512), c(512), 1, 1)
+        self.up1_3 = GraphSampling(1, 3)
+        self.block2 = STGCNBlock(c(512), c(256), 3, 1)
+        self.tup1 = nn.ConvTranspose2d(c(256), c(256), kernel_size=(2, 1), stride=(2, 1))
+        self.block3 = STGCNBlock(c(256), c(128), 3, 1)
+        self.drop3 = nn.Dropout(0.5)
+        self.tup2 = nn.ConvTranspose2d(c(128), c(128), kernel_size=(2, 1), stride=(2, 1))
+        self.up3_11 = GraphSampling(3, 11)
+        self.block4 = STGCNBlock(c(128), c(64), 11, 3)
+        self.tup3 = nn.ConvTranspose2d(c(64), c(64), kernel_size=(2, 1), stride=(2, 1))
+        self.block5 = STGCNBlock(c(64), c(32), 11, 3)
+        self.drop5 = nn.Dropout(0.5)
+        self.tup4 = nn.ConvTranspose2d(c(32), c(32), kernel_size=(2, 1), stride=(2, 1))
+        self.up11_25 = GraphSampling(11, 25)
+        self.block6 = STGCNBlock(c(32), c(16), 25, 7)
+        self.out = STGCNBlock(c(16), 2, 25, 7, final_activation=False)
+
+    def forward(self, noise, step_styles):
+        style = self.style_embedding(step_styles).permute(0, 2, 1)  # (B, E, T)
+        x = torch.cat([noise, style], dim=1).unsqueeze(-1)  # (B, C, T, 1)
+        x = self.block1(x)
+        x = self.block2(self.up1_3(x))
+        x = self.drop3(self.block3(self.tup1(x)))
+        x = self.block4(self.up3_11(self.tup2(x)))
+        x = self.drop5(self.block5(self.tup3(x)))
+        x = self.block6(self.up11_25(self.tup4(x)))
+        x = self.out(x)  # (B, 2, 16T, 25)
+        return x.permute(0, 2, 3, 1)
+
+
+class Discriminator(nn.Module):
+    """Poses (B, 64, 25, 2) + style id per frame (B, 64) -> one logit per clip
+    (the paper's sigmoid score is sigmoid(logit); training uses BCE on logits)."""
+
+    def __init__(self, num_styles, width=1.0):
+        super().__init__()
+        c = lambda n: scaled(n, width)  # noqa: E731
+        self.num_styles = num_styles
+        self.width = width
+        self.style_embedding = nn.Embedding(num_styles, NUM_JOINTS)
+        self.block1 = STGCNBlock(3, 2, 25, 1)
+        self.block2 = STGCNBlock(2, c(32), 25, 33, padded=False)  # 64 -> 32 frames
+        self.down25_11 = GraphSampling(25, 11)
+        self.block3 = STGCNBlock(c(32), c(64), 11, 17, padded=False)  # -> 16
+        self.drop3 = nn.Dropout(0.25)
+        self.block4 = STGCNBlock(c(64), c(128), 11, 9, padded=False)  # -> 8
+        self.down11_3 = GraphSampling(11, 3)
+        self.block5 = STGCNBlock(c(128), c(256), 3, 5, padded=False)  # -> 4
+        self.drop5 = nn.Dropout(0.25)
+        self.block6 = STGCNBlock(c(256), 1, 3, 4, padded=False, final_activation=False)  # -> 1
+        self.down3_1 = GraphSampling(3, 1)
+
+    def forward(self, poses, frame_styles):
+        if poses.shape[1] != WINDOW_FRAMES:
+            raise ValueError(f"the discriminator takes {WINDOW_FRAMES}-frame clips, got {poses.shape[1]}")
+        x = poses.permute(0, 3, 1, 2)  # (B, 2, T, V)
+        style = self.style_embedding(frame_styles).unsqueeze(1)  # (B, 1, T, V)
+        x = torch.cat([x, style], dim=1)
+        x = self.block2(self.block1(x))
+        x = self.drop3(self.block3(self.down25_11(x)))
+        x = self.block4(x)
+        x = self.drop5(self.block5(self.down11_3(x)))
+        x = self.down3_1(self.block6(x))  # (B, 1, 1, 1)
+        return x.flatten()
+
+
+def xavier_init(module):
+    """Xavier-normal on every conv weight (as the original); embeddings N(0, 1);
+    graph-sampling weights keep their mean-of-covered-nodes start."""
+    for m in module.modules():
+        if isinstance(m, (nn.Conv2d, nn.ConvTranspose2d, nn.Linear)):
+            nn.init.xavier_normal_(m.weight)
+            if m.bias is not None:
+                nn.init.zeros_(m.bias)
+        elif isinstance(m, nn.Embedding):
+            nn.init.normal_(m.weight, 0.0, 1.0)
+
+
+def count_parameters(module):
+    return sum(p.numel() for p in module.parameters())

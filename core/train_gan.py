@@ -1,0 +1,352 @@
+"""`python -m core train gan`: the paper's adversarial training, made reproducible.
+
+BCE adversarial loss + 100 x L1 to a real clip of the same style, label smoothing
+(real targets U[0.7, 1.2], fake U[0, 0.3]), Adam for G (2e-3, betas 0.5/0.999), SGD for
+D (2e-4), one D step per G step, class-balanced sampling, GP-noise limb augmentation.
+Every random draw derives from (seed, epoch), so a run resumed from its per-epoch
+checkpoint continues exactly as if it had never stopped. `torchrun` gives
+DistributedDataParallel (gloo on CPU, nccl on CUDA).
+"""
+
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from .errors import DanceError
+from .latent import sample_gp_noise
+from .skeleton import LIMBS
+
+L1_WEIGHT = 100.0
+CHECKPOINT = "checkpoint.pt"
+LOG = "log.jsonl"
+LIMB_NOISE_STD = 2.6 / 35.0  # ~1/35 of the pose size (box diagonal ~2.6 torso lengths)
+
+
+def add_train_parser(sub):
+    p = sub.add_parser("gan", help="train the motion generator/discriminator")
+    p.add_argument("--data", required=True, help="motion data folder (CMU asf/amc, BVH tree, or the paper's dataset)")
+    p.add_argument("--styles", nargs="+", default=None, help="styles to train (default: all found)")
+    p.add_argument("--out", required=True, help="run folder: checkpoint.pt, log.jsonl, config.json")
+    p.add_argument("--epochs", type=int, default=500)
+    p.add_argument("--batch-size", type=int, default=8)
+    p.add_argument("--windows-per-epoch", type=int, default=2000, help="class-balanced draws per epoch")
+    p.add_argument("--width", type=float, default=1.0, help="channel width multiplier (1.0 = paper size)")
+    p.add_argument("--normalisation", choices=["root_window", "bbox"], default="root_window")
+    p.add_argument("--fps", type=float, default=24.0)
+    p.add_argument("--stride", type=int, default=16, help="window stride in frames (temporal-shift augmentation)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
+    p.add_argument("--cache", default=None, help="folder for the prepared-windows cache (default RUN/cache)")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
+    p.add_argument("--resume", action="store_true", help="continue from RUN/checkpoint.pt")
+    p.set_defaults(run=run)
+
+
+class Progress:
+    """A one-line progress bar on stderr: epoch, step, losses, elapsed, estimate."""
+
+    def __init__(self, total_steps, enabled=True):
+        self.total = total_steps
+        self.start = time.time()
+        self.enabled = enabled
+        self._last = 0.0
+
+    def update(self, epoch, step, losses, final=False):
+        now = time.time()
+        if not self.enabled or (not final and now - self._last < 0.5):
+            return
+        self._last = now
+        frac = step / max(1, self.total)
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        elapsed = now - self.start
+        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
+        text = " ".join(f"{k} {v:.3f}" for k, v in losses.items())
+        sys.stderr.write(f"\repoch {epoch} [{bar}] {step}/{self.total} {text} {elapsed:.0f}s eta {eta:.0f}s ")
+        if final:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def limb_noise(rng, batch, frames):
+    """Smooth GP displacements (batch, frames, 25, 2) on elbow/wrist and knee/ankle pairs."""
+    out = np.zeros((batch, frames, 25, 2), dtype=np.float32)
+    steps = max(2, frames // 16)
+    for chain in LIMBS.values():
+        coarse = rng.standard_normal((batch, 2, steps)).astype(np.float32)
+        t = np.linspace(0, steps - 1, frames)
+        smooth = np.stack([np.stack([np.interp(t, np.arange(steps), coarse[b, d]) for d in range(2)], -1)
+                           for b in range(batch)])
+        for joint in chain[1:]:  # elbow+wrist, knee+ankle move together
+            out[:, :, joint] += LIMB_NOISE_STD * smooth
+    return out
+
+
+def balanced_indices(rng, styles, num_styles, count):
+    """`count` window indices, each style equally likely, uniform within a style."""
+    by_style = [np.nonzero(styles == s)[0] for s in range(num_styles)]
+    present = [s for s in range(num_styles) if len(by_style[s])]
+    picks = rng.choice(present, size=count)
+    return np.array([by_style[s][rng.integers(len(by_style[s]))] for s in picks], dtype=np.int64)
+
+
+def _distributed():
+    import torch.distributed as dist
+
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world <= 1:
+        return None
+    if not dist.is_initialized():
+        import torch
+
+        dist.init_process_group(backend="nccl" if torch.cuda.is_available() else "gloo")
+    return dist
+
+
+class GanTrainer:
+    def __init__(self, windows, styles, style_names, config, device="cpu", dist=None):
+        import torch
+
+        from .models import Discriminator, Generator, xavier_init
+
+        self.torch = torch
+        self.windows = windows.astype(np.float32)
+        self.styles = styles.astype(np.int64)
+        self.style_names = list(style_names)
+        self.config = config
+        self.device = torch.device(device)
+        self.dist = dist
+        self.rank = dist.get_rank() if dist else 0
+        self.world = dist.get_world_size() if dist else 1
+        torch.manual_seed(config["seed"])
+        self.G = Generator(len(style_names), width=config["width"]).to(self.device)
+        self.D = Discriminator(len(style_names), width=config["width"]).to(self.device)
+        xavier_init(self.G)
+        xavier_init(self.D)
+        self.g_opt = torch.optim.Adam(self.G.parameters(), lr=2e-3, betas=(0.5, 0.999))
+        self.d_opt = torch.optim.SGD(self.D.parameters(), lr=2e-4)
+        self.G_train, self.D_train = self.G, self.D
+        if dist:
+            from torch.nn.parallel import DistributedDataParallel as DDP
+
+            ids = [self.device.index] if self.device.type == "cuda" else None
+            self.G_train = DDP(self.G, device_ids=ids)
+            self.D_train = DDP(self.D, device_ids=ids)
+        self.epoch = 0
+
+    # -- state ---------------------------------------------------------------
+    def state(self):
+        return {
+            "epoch": self.epoch,
+            "G": self.G.state_dict(),
+            "D": self.D.state_dict(),
+            "g_opt": self.g_opt.state_dict(),
+            "d_opt": self.d_opt.state_dict(),
+            "config": self.config,
+            "style_names": self.style_names,
+        }
+
+    def load_state(self, state):
+        self.G.load_state_dict(state["G"])
+        self.D.load_state_dict(state["D"])
+        self.g_opt.load_state_dict(state["g_opt"])
+        self.d_opt.load_state_dict(state["d_opt"])
+        self.epoch = int(state["epoch"])
+
+    # -- one step --------------------------------------------------------------
+    def step(self, real, real_styles, noise, rng):
+        torch = self.torch
+        bce = torch.nn.functional.binary_cross_entropy_with_logits
+        b = real.shape[0]
+        real = torch.from_numpy(real).to(self.device)
+        frame_styles = torch.from_numpy(real_styles).to(self.device)[:, None].expand(b, real.shape[1])
+        step_styles = frame_styles[:, :: real.shape[1] // noise.shape[2]]
+        noise = torch.from_numpy(noise).to(self.device)
+        real_target = torch.from_numpy(rng.uniform(0.7, 1.2, b).astype(np.float32)).to(self.device)
+        fake_target = torch.from_numpy(rng.uniform(0.0, 0.3, b).astype(np.float32)).to(self.device)
+
+        fake = self.G_train(noise, step_styles)
+        self.d_opt.zero_grad(set_to_none=True)
+        d_loss = bce(self.D_train(real, frame_styles), real_target) + bce(
+            self.D_train(fake.detach(), frame_styles), fake_target)
+        d_loss.backward()
+        self.d_opt.step()
+
+        self.g_opt.zero_grad(set_to_none=True)
+        adv = bce(self.D_train(fake, frame_styles), torch.ones(b, device=self.device))
+        l1 = (fake - real).abs().sum(dim=-1).mean()  # paper: sum over x, y; mean over joints, frames
+        g_loss = adv + L1_WEIGHT * l1
+        g_loss.backward()
+        self.g_opt.step()
+        losses = {"d": d_loss.item(), "g_adv": adv.item(), "l1": l1.item()}
+        bad = [k for k, v in losses.items() if not math.isfinite(v)]
+        if bad:
+            raise DanceError(f"training diverged at epoch {self.epoch}: loss {bad[0]} is {losses[bad[0]]}; "
+                             "lower the learning rate or check the data")
+        return losses
+
+    def epoch_batches(self, epoch):
+        """Deterministic batches for an epoch: (real, styles, noise, rng) per step, this rank's share."""
+        cfg = self.config
+        rng = np.random.default_rng([cfg["seed"], epoch])
+        count = cfg["windows_per_epoch"] - cfg["windows_per_epoch"] % (cfg["batch_size"] * self.world)
+        idx = balanced_indices(rng, self.styles, len(self.style_names), count)
+        steps = len(idx) // (cfg["batch_size"] * self.world)
+        frames = self.windows.shape[1]
+        for s in range(steps):
+            step_rng = np.random.default_rng([cfg["seed"], epoch, s, self.rank])
+            start = (s * self.world + self.rank) * cfg["batch_size"]
+            batch = idx[start:start + cfg["batch_size"]]
+            real = self.windows[batch] + limb_noise(step_rng, len(batch), frames)
+            noise = sample_gp_noise(frames // 16, self.G.noise_channels, rng=step_rng, batch=len(batch))
+            yield real, self.styles[batch], noise, step_rng
+        return steps
+
+    def train_epoch(self, progress=None):
+        torch = self.torch
+        epoch = self.epoch
+        torch.manual_seed(self.config["seed"] * 100003 + epoch)  # dropout draws
+        self.G.train()
+        self.D.train()
+        totals = {}
+        n = 0
+        steps = self.steps_per_epoch()
+        for real, styles, noise, rng in self.epoch_batches(epoch):
+            losses = self.step(real, styles, noise, rng)
+            n += 1
+            for k, v in losses.items():
+                totals[k] = totals.get(k, 0.0) + v
+            if progress:
+                progress.update(epoch + 1, epoch * steps + n, {k: v / n for k, v in totals.items()})
+        self.epoch += 1
+        return {k: v / max(1, n) for k, v in totals.items()}
+
+    def steps_per_epoch(self):
+        cfg = self.config
+        return (cfg["windows_per_epoch"] // (cfg["batch_size"] * self.world))
+
+    # -- validation --------------------------------------------------------------
+    def validate(self, val_windows, val_styles, seed=12345):
+        """L1 to a random real clip of the same style (the training term) and the mean
+        joint speed of generated vs real clips per style, in body units per frame."""
+        torch = self.torch
+        if val_windows is None or len(val_windows) == 0:
+            return {}
+        self.G.eval()
+        rng = np.random.default_rng(seed)
+        report = {}
+        with torch.no_grad():
+            for s, name in enumerate(self.style_names):
+                real = val_windows[val_styles == s]
+                if not len(real):
+                    continue
+                count = min(32, len(real))
+                noise = sample_gp_noise(real.shape[1] // 16, self.G.noise_channels, rng=rng, batch=count)
+                st = torch.full((count, noise.shape[2]), s, dtype=torch.long, device=self.device)
+                fake = self.G(torch.from_numpy(noise).to(self.device), st).cpu().numpy()
+                pick = real[rng.integers(len(real), size=count)]
+                report[name] = {
+                    "l1": float(np.abs(fake - pick).sum(-1).mean()),
+                    "speed_generated": float(np.linalg.norm(np.diff(fake, axis=1), axis=-1).mean()),
+                    "speed_real": float(np.linalg.norm(np.diff(real, axis=1), axis=-1).mean()),
+                    "pose_std_generated": float(fake.std(axis=0).mean()),
+                    "pose_std_real": float(real.std(axis=0).mean()),
+                }
+        return report
+
+
+def save_checkpoint(trainer, run_dir):
+    path = os.path.join(run_dir, CHECKPOINT)
+    tmp = path + ".tmp"
+    trainer.torch.save(trainer.state(), tmp)
+    os.replace(tmp, path)
+    return path
+
+
+def load_checkpoint(path):
+    import torch
+
+    if os.path.isdir(path):
+        path = os.path.join(path, CHECKPOINT)
+    elif not os.path.exists(path) and os.path.exists(path + ".pt"):
+        path = path + ".pt"
+    if not os.path.isfile(path):
+        raise DanceError(f"no checkpoint at {path}: give a run folder or its {CHECKPOINT}")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise DanceError(f"cannot read checkpoint {path}: {exc}") from None
+
+
+def _load_data(args, cache_dir):
+    from .data.dataset import build_motion_windows
+
+    common = dict(styles=args.styles, fps=args.fps, normalisation=args.normalisation,
+                  seed=args.seed, stride=args.stride, cache_dir=cache_dir)
+    train = build_motion_windows(args.data, split="train", **common)
+    val = build_motion_windows(args.data, split="val", **common)
+    return train, val
+
+
+def run(args):
+    import torch
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    dist = _distributed()
+    rank = dist.get_rank() if dist else 0
+    os.makedirs(args.out, exist_ok=True)
+    ckpt_path = os.path.join(args.out, CHECKPOINT)
+    if os.path.exists(ckpt_path) and not args.resume:
+        raise DanceError(f"{args.out} already holds a run: pass --resume to continue it, or choose another --out")
+    train, val = _load_data(args, args.cache or os.path.join(args.out, "cache"))
+    config = {
+        "seed": args.seed, "batch_size": args.batch_size, "windows_per_epoch": args.windows_per_epoch,
+        "width": args.width, "normalisation": args.normalisation, "fps": args.fps, "stride": args.stride,
+        "data": os.path.abspath(args.data), "styles": list(train.style_names),
+    }
+    if torch.cuda.is_available():
+        local = int(os.environ.get("LOCAL_RANK", "0"))
+        device = f"cuda:{local}"
+        torch.cuda.set_device(local)
+    else:
+        device = "cpu"
+    trainer = GanTrainer(train.windows, train.styles, train.style_names, config, device=device, dist=dist)
+    if args.resume:
+        state = load_checkpoint(ckpt_path)
+        if state["config"] != config:
+            diff = sorted(k for k in config if state["config"].get(k) != config[k])
+            raise DanceError(f"--resume with different settings than the run in {args.out}: {', '.join(diff)}")
+        trainer.load_state(state)
+    if rank == 0:
+        with open(os.path.join(args.out, "config.json"), "w") as f:
+            json.dump(config, f, indent=2)
+        print(f"training on {len(train.windows)} windows ({', '.join(train.style_names)}), "
+              f"{len(val.windows)} validation windows, device {device}, world {trainer.world}", file=sys.stderr)
+    start = time.time()
+    progress = Progress(args.epochs * trainer.steps_per_epoch(), enabled=rank == 0)
+    while trainer.epoch < args.epochs:
+        t0 = time.time()
+        losses = trainer.train_epoch(progress)
+        if rank == 0:
+            save_checkpoint(trainer, args.out)
+            record = {"epoch": trainer.epoch, "seconds": round(time.time() - t0, 2), **losses}
+            if trainer.epoch % 5 == 0 or trainer.epoch == args.epochs:
+                record["val"] = trainer.validate(val.windows, val.styles)
+            with open(os.path.join(args.out, LOG), "a") as f:
+                f.write(json.dumps(record) + "\n")
+        if args.max_minutes and time.time() - start > args.max_minutes * 60:
+            if rank == 0:
+                print(f"\nstopping after epoch {trainer.epoch}: --max-minutes {args.max_minutes} reached",
+                      file=sys.stderr)
+            break
+    if rank == 0:
+        progress.update(trainer.epoch, trainer.epoch * trainer.steps_per_epoch(), losses if trainer.epoch else {},
+                        final=True)
+        print(f"checkpoint: {ckpt_path}", file=sys.stderr)
+    if dist:
+        dist.destroy_process_group()
+    return 0
