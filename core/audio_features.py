@@ -80,3 +80,16 @@ def normalise_bands(logmel):
     recordings (and soundfonts) while keeping the temporal patterns."""
     logmel = np.asarray(logmel, dtype=np.float32)
     return logmel - logmel.mean(axis=0, keepdims=True)
+
+
+def resample(samples, source_rate, target_rate):
+    """Band-limited resampling in numpy (FFT), for callers without scipy (Blender)."""
+    x = np.asarray(samples, dtype=np.float32)
+    if int(source_rate) == int(target_rate) or x.size == 0:
+        return x
+    n_out = int(round(len(x) * float(target_rate) / float(source_rate)))
+    spec = np.fft.rfft(x.astype(np.float64))
+    keep = min(len(spec), n_out // 2 + 1)
+    out_spec = np.zeros(n_out // 2 + 1, dtype=np.complex128)
+    out_spec[:keep] = spec[:keep]
+    return (np.fft.irfft(out_spec, n_out) * (n_out / len(x))).astype(np.float32)

@@ -98,6 +98,7 @@ class LiftOptions:
     contact_height: float = 0.10  # torso lengths above the floor
     contact_speed: float = 0.8  # torso lengths per second
     jump_threshold: float = 0.15  # torso lengths above the running floor line = airborne
+    direction_smoothing: float = 0.08  # seconds (Gaussian sigma) on the 3D bone directions
     lock_feet: bool = True
     lock_blend_frames: int = 4
 
@@ -285,11 +286,34 @@ def choose_depth_signs(dirs, lengths, fps, options):
     return signs, forward
 
 
-def build_joints(dirs, signs, target_lengths, root):
-    """Joints from the root outward: (N, 25, 3)."""
-    n = dirs.shape[0]
+def gaussian_smooth(x, sigma_frames, axis=0):
+    """Gaussian filter along `axis` with edge padding (numpy only)."""
+    if sigma_frames <= 0 or x.shape[axis] < 2:
+        return x
+    radius = int(np.ceil(3 * sigma_frames))
+    k = np.exp(-0.5 * (np.arange(-radius, radius + 1) / sigma_frames) ** 2)
+    k /= k.sum()
+    x = np.moveaxis(x, axis, 0)
+    padded = np.concatenate([np.repeat(x[:1], radius, 0), x, np.repeat(x[-1:], radius, 0)])
+    out = np.zeros_like(x)
+    for i, w in enumerate(k):
+        out += w * padded[i:i + len(x)]
+    return np.moveaxis(out, 0, axis)
+
+
+def signed_directions(dirs, signs, fps, smoothing_s):
+    """Unit bone directions with their chosen depth signs, smoothed over time: depth
+    from foreshortening is very sensitive to 2D noise when a bone is near the image
+    plane."""
     u = dirs.copy()
     u[..., 1] *= signs
+    u = gaussian_smooth(u, smoothing_s * fps)
+    return u / np.maximum(np.linalg.norm(u, axis=-1, keepdims=True), 1e-9)
+
+
+def build_joints(u, target_lengths, root):
+    """Joints from the root outward along unit directions u (N, 24, 3): (N, 25, 3)."""
+    n = u.shape[0]
     joints = np.zeros((n, NUM_JOINTS, 3))
     joints[:, MID_HIP] = root
     for e, a, b in ORDER:
@@ -438,7 +462,8 @@ def lift(poses, target_lengths, fps, options=None, data_lengths=None):
     root = np.zeros((len(poses), 3))
     root[:, 0] = poses[:, MID_HIP, 0] * scale
     root[:, 2] = poses[:, MID_HIP, 1] * scale
-    joints = build_joints(dirs, signs, target_lengths, root)
+    u = signed_directions(dirs, signs, fps, options.direction_smoothing)
+    joints = build_joints(u, target_lengths, root)
     joints = place_on_floor(joints, fps, torso_t, options)
     contacts = detect_contacts(joints, fps, torso_t, options)
     if options.lock_feet:

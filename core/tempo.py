@@ -26,14 +26,24 @@ class BeatInfo:
     triple_score: float = 0.0  # > 0 favours 3/4
     extra: dict = field(default_factory=dict)
 
+    @property
+    def beats(self):
+        return self.beat_times
+
 
 def onset_envelope(samples, rate):
     """Spectral-flux onset strength at ENV_FPS frames per second (float32, >= 0, unit std
     unless the audio has no onsets)."""
     hop = int(round(rate / ENV_FPS))
-    n_fft = 1024 if rate <= 24000 else 2048
+    # a short (32 ms) window: a long one peaks the flux when an onset enters the window's
+    # edge, which would place beats half a window early
+    n_fft = int(2 ** round(np.log2(rate * 0.032)))
     fmax = min(8000.0, rate / 2.0)
-    mel = af.log_mel(samples, rate=rate, n_fft=n_fft, hop=hop, n_mels=40, fmin=30.0, fmax=fmax)
+    power = 10.0 ** (af.log_mel(samples, rate=rate, n_fft=n_fft, hop=hop, n_mels=40, fmin=30.0, fmax=fmax) / 10.0)
+    # log(1 + C x) compression relative to the song's mean band power: loud onsets count
+    # more than quiet ones, and rising out of digital silence does not explode
+    ref = power.mean(axis=0, keepdims=True) + 1e-10
+    mel = np.log1p(10.0 * power / ref)
     flux = np.maximum(0.0, np.diff(mel, axis=0)).mean(axis=1)
     flux = np.concatenate([[0.0], flux])
     # remove slow loudness changes: keep what rises above a 0.5 s local mean
@@ -112,7 +122,7 @@ def track_beats(env, fps, bpm):
         beats.append(t)
     beats = np.array(beats[::-1], dtype=np.int64)
     # drop leading/trailing beats that sit on no onset (silence around the music)
-    strong = local[beats] > 0.1 * np.median(local[beats]) if len(beats) else beats
+    strong = local[beats] > 0.3 * np.median(local[beats]) if len(beats) else beats
     if len(beats) and strong.any():
         first, last = np.flatnonzero(strong)[[0, -1]]
         beats = beats[first:last + 1]
@@ -127,7 +137,7 @@ def meter_from_beats(env, beat_frames):
     env = np.asarray(env, dtype=np.float64)
     bounds = np.concatenate([beat_frames, [min(len(env), beat_frames[-1] + np.median(np.diff(beat_frames)))]]).astype(int)
     # strength around each beat (a few frames either side)
-    strength = np.array([env[max(0, b - 2):b + 3].max() for b in bounds[:-1]])
+    strength = np.array([env[max(0, b - 4):b + 5].max() for b in bounds[:-1]])
     ac = autocorrelation(strength)
 
     def at(lag):

@@ -28,14 +28,15 @@ FACE_OFFSETS = {
     "REar": (-0.075, 0.005, 0.065), "LEar": (0.075, 0.005, 0.065),
 }
 # Foot: (outward, forward, up) from the ankle (heel) or the toe tip (toes).
-HEEL_BEHIND_ANKLE = 0.05  # the heel point sits this far back, at the sole level of the toe tip
+HEEL_BEHIND_ANKLE = 0.05
 BIG_TOE_FROM_TIP = (-0.015, 0.0, 0.0)
 SMALL_TOE_FROM_TIP = (0.035, -0.035, 0.0)
-TOE_TIP_FROM_ANKLE = (0.0, 0.17, -0.06)  # rigs without any toe joint
+TOE_TIP_FROM_ANKLE = (0.0, 0.13, -0.06)  # ball of the foot, for rigs without a toe joint
+BALL_TO_TIP = (0.0, 0.05, 0.0)
 
 ASF_ROLES = {
     "hip": "{s}hipjoint", "knee": "{s}femur", "ankle": "{s}tibia", "foot": "{s}foot",
-    "toe_tip": "{s}toes", "shoulder": "{s}clavicle", "elbow": "{s}humerus", "wrist": "{s}radius",
+    "ball": "{s}foot", "toe_tip": "{s}toes", "shoulder": "{s}clavicle", "elbow": "{s}humerus", "wrist": "{s}radius",
 }
 ASF_HEAD = ("upperneck", "head")  # head point, head rotation
 
@@ -47,7 +48,8 @@ BVH_PARTS = {
     "elbow": ("forearm", "lowerarm", "armlower", "elbow", "radius"),
     "wrist": ("hand", "wrist"),
 }
-BVH_TOE_TIP = ("toebaseend", "toeend", "toesend", "toebase", "toe", "toes", "footend")
+BVH_BALL = ("toebase", "toe", "toes", "ball")
+BVH_TOE_TIP = ("toebaseend", "toeend", "toesend", "ballend", "footend")
 SIDES = {"L": ("left", "l"), "R": ("right", "r")}
 
 
@@ -69,7 +71,7 @@ def _find(lookup, side, parts):
 def resolve_rig(motion):
     """{role: joint index} for roles '<L|R>_<hip|knee|ankle|foot|toe_tip|shoulder|elbow|wrist>'
     plus 'head' and 'head_rot'. 'foot' is the joint whose rotation orients the foot;
-    'toe_tip' may be absent (None)."""
+    'ball' and 'toe_tip' may be absent (None)."""
     names = motion.names
     rig = {}
     if motion.kind == "asf":
@@ -86,10 +88,10 @@ def resolve_rig(motion):
             for role, parts in BVH_PARTS.items():
                 rig[f"{side}_{role}"] = _find(lookup, side, parts)
             rig[f"{side}_foot"] = rig[f"{side}_ankle"]
-            tip = _find(lookup, side, BVH_TOE_TIP)
-            rig[f"{side}_toe_tip"] = tip if tip is not None and tip != rig[f"{side}_ankle"] else None
+            rig[f"{side}_ball"] = _find(lookup, side, BVH_BALL)
+            rig[f"{side}_toe_tip"] = _find(lookup, side, BVH_TOE_TIP)
         rig["head"] = rig["head_rot"] = lookup.get("head")
-    missing = [role for role, idx in rig.items() if idx is None and not role.endswith("toe_tip")]
+    missing = [role for role, idx in rig.items() if idx is None and not role.endswith(("toe_tip", "ball"))]
     if missing:
         raise DanceError(
             f"{motion.source}: cannot find the joint for {', '.join(missing)} among its joints "
@@ -151,11 +153,18 @@ def to_body25(motion):
         def place(origin, offset):
             return origin + foot_rot @ (scale * (np.asarray(offset) @ axes))
 
-        tip_index = rig[f"{side}_toe_tip"]
-        tip = pos[:, tip_index] if tip_index is not None else place(ankle, TOE_TIP_FROM_ANKLE)
-        up = foot_rot @ axes[2]
-        sole = np.einsum("ti,ti->t", tip - ankle, up)[:, None] * up  # ankle down to the toe tip's level
-        out[:, J[side + "Heel"]] = place(ankle, (0.0, -HEEL_BEHIND_ANKLE, 0.0)) + sole
+        ball_index, tip_index = rig[f"{side}_ball"], rig[f"{side}_toe_tip"]
+        if ball_index is not None:
+            ball = pos[:, ball_index]
+            ball_rest = rest[ball_index]
+        else:
+            ball = place(ankle, TOE_TIP_FROM_ANKLE)
+            ball_rest = rest[rig[f"{side}_ankle"]] + scale * np.asarray(TOE_TIP_FROM_ANKLE) @ axes
+        tip = pos[:, tip_index] if tip_index is not None else place(ball, BALL_TO_TIP)
+        # the heel sits behind the ankle on the sole, taken as the ball's level in the rest pose
+        drop = float((ball_rest - rest[rig[f"{side}_ankle"]])[2])
+        heel_local = np.array([0.0, scale * HEEL_BEHIND_ANKLE, drop])  # rest axes: -Y is forward, so back is +Y
+        out[:, J[side + "Heel"]] = ankle + foot_rot @ heel_local
         out[:, J[side + "BigToe"]] = place(tip, BIG_TOE_FROM_TIP)
         out[:, J[side + "SmallToe"]] = place(tip, SMALL_TOE_FROM_TIP)
     return out

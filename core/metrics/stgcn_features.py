@@ -13,7 +13,7 @@ from ..errors import DanceError
 from ..models import STGCNBlock
 from ..skeleton import MID_HIP, MIRROR, NUM_JOINTS
 
-FEATURE_DIM = 64
+FEATURE_DIM = 48
 
 
 def prepare(windows):
@@ -37,7 +37,7 @@ def mirror(x):
 
 
 class StyleClassifier(nn.Module):
-    def __init__(self, num_styles, channels=(16, 32, FEATURE_DIM), kernel_t=9):
+    def __init__(self, num_styles, channels=(16, 32, FEATURE_DIM), kernel_t=5):
         super().__init__()
         self.data_bn = nn.BatchNorm1d(4 * NUM_JOINTS)
         layers, c_in = [], 4
@@ -51,10 +51,10 @@ class StyleClassifier(nn.Module):
     def features(self, x):
         b, c, t, v = x.shape
         x = self.data_bn(x.permute(0, 1, 3, 2).reshape(b, c * v, t)).reshape(b, c, v, t).permute(0, 1, 3, 2)
-        for i, block in enumerate(self.blocks):
-            x = block(x)
-            if i < len(self.blocks) - 1:
-                x = nn.functional.avg_pool2d(x, kernel_size=(2, 1))  # halve time between blocks
+        # halve time before each block: style shows in movements of a quarter second and
+        # more, and CPU training must stay fast enough to repeat it R times
+        for block in self.blocks:
+            x = block(nn.functional.avg_pool2d(x, kernel_size=(2, 1)))
         return x.mean(dim=(2, 3))
 
     def forward(self, x):
@@ -65,6 +65,7 @@ def train_classifier(windows, styles, num_styles, seed, epochs=12, batch=64, lr=
     """Train on (M, T, 25, 2) windows with style ids; balanced class weights, random
     mirroring. Same seed, same model."""
     styles = np.asarray(styles, dtype=np.int64)
+    batch = int(min(batch, max(8, len(styles) // 8)))  # several steps per epoch on small sets
     if len(styles) != len(windows) or len(styles) < 2:
         raise DanceError(f"classifier training needs matching windows and styles, got {len(windows)} and {len(styles)}")
     present = np.unique(styles)
@@ -98,12 +99,28 @@ def train_classifier(windows, styles, num_styles, seed, epochs=12, batch=64, lr=
             loss = loss_fn(model(x), y)
             loss.backward()
             opt.step()
-            total += float(loss) * len(idx)
+            total += float(loss.detach()) * len(idx)
         sched.step()
         if progress:
             progress(f"  epoch {epoch + 1}/{epochs} loss {total / len(order):.3f} ({time.time() - start:.0f} s)")
+    recalibrate_batch_norm(model, x_all, batch)
     model.eval()
     return model
+
+
+@torch.no_grad()
+def recalibrate_batch_norm(model, x_all, batch):
+    """Replace the running BatchNorm statistics by exact averages over the training
+    windows: with few batches per epoch the momentum estimates lag far behind."""
+    norms = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
+    for m in norms:
+        m.reset_running_stats()
+        m.momentum = None  # cumulative average
+    model.train()
+    for i in range(0, len(x_all), batch):
+        model.features(x_all[i:i + batch])
+    for m in norms:
+        m.momentum = 0.1
 
 
 @torch.no_grad()

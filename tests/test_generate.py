@@ -1,0 +1,46 @@
+import numpy as np
+import pytest
+
+from core.errors import DanceError
+from core.export import random_generator_weights
+from core.generate import generate_dance
+from core.runtime import GeneratorRuntime
+from core.timeline import Segment, single_style
+
+
+@pytest.fixture(scope="module")
+def runtime(tmp_path_factory):
+    path = random_generator_weights(tmp_path_factory.mktemp("w") / "g.npz", seed=4)
+    return GeneratorRuntime.load(path)
+
+
+@pytest.mark.parametrize("duration,fps", [(0.5, 24), (2.7, 24), (5.0, 30), (3.3, 60)])
+def test_any_duration_and_fps(runtime, duration, fps):
+    dance = generate_dance(runtime, duration, seed=1, segments=single_style(duration, "pop"), fps=fps)
+    assert dance.poses.shape == (round(duration * fps), 25, 2)
+    assert dance.styles.shape == (len(dance.poses),)
+    assert np.isfinite(dance.poses).all()
+
+
+def test_same_seed_same_dance_different_seed_different_dance(runtime):
+    seg = single_style(6.0, "salsa")
+    a = generate_dance(runtime, 6.0, 5, seg)
+    b = generate_dance(runtime, 6.0, 5, seg)
+    c = generate_dance(runtime, 6.0, 6, seg)
+    assert np.array_equal(a.poses, b.poses)
+    assert np.abs(a.poses - c.poses).mean() > 1e-3
+
+
+def test_style_timeline_reaches_the_frames(runtime):
+    segs = [Segment(0.0, 4.0, "ballet"), Segment(4.0, 8.0, "pop")]
+    dance = generate_dance(runtime, 8.0, 0, segs)
+    assert (dance.styles[:96] == 0).all() and (dance.styles[96:] == 2).all()
+    ballet_only = generate_dance(runtime, 8.0, 0, single_style(8.0, "ballet"))
+    first = np.abs(dance.poses[:80] - ballet_only.poses[:80]).max()
+    second = np.abs(dance.poses[110:] - ballet_only.poses[110:]).max()
+    assert second > 10 * max(first, 1e-6)
+
+
+def test_too_short(runtime):
+    with pytest.raises(DanceError, match="at least 0.5 s"):
+        generate_dance(runtime, 0.2, 0, single_style(0.2, "pop"))
