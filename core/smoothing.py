@@ -1,9 +1,10 @@
 """Post-processing of generated poses: drop outlier frames, then fit a cubic smoothing
 spline per joint coordinate over overlapping windows (method_facts.md).
 
-Two interchangeable solvers: scipy's make_smoothing_spline and a numpy Reinsch solver
-(Blender's Python has numpy only). Both minimise sum (y - f)^2 + lam * int f''^2 and
-agree to well under 1e-3.
+Two interchangeable solvers: a numpy Reinsch solver (the default: it fits all joint
+coordinates of a window in one solve and runs in Blender, which has numpy only) and
+scipy's make_smoothing_spline (the reference, ~90x slower here: one fit per coordinate).
+Both minimise sum (y - f)^2 + lam * int f''^2 and agree to well under 1e-3.
 """
 
 import numpy as np
@@ -84,15 +85,7 @@ def _fit_scipy(x, y, lam, t):
     return np.stack([make_smoothing_spline(x, y[:, k], lam=lam)(t) for k in range(y.shape[1])], axis=1)
 
 
-def _default_backend():
-    try:
-        import scipy.interpolate  # noqa: F401
-    except ImportError:
-        return "numpy"
-    return "scipy"
-
-
-def smooth_window(poses, fps, cutoff_hz=CUTOFF_HZ, backend=None):
+def smooth_window(poses, fps, cutoff_hz=CUTOFF_HZ, backend="numpy"):
     """Smooth one window (T, J, D): outlier frames are left out of the fit and filled in
     by the spline."""
     t_count = len(poses)
@@ -101,7 +94,7 @@ def smooth_window(poses, fps, cutoff_hz=CUTOFF_HZ, backend=None):
     if keep.sum() < 4:
         return poses.copy()
     times = np.arange(t_count) / float(fps)
-    fit = _fit_scipy if (backend or _default_backend()) == "scipy" else _fit_numpy
+    fit = _fit_scipy if backend == "scipy" else _fit_numpy
     smoothed = fit(times[keep], flat[keep], lam_for_cutoff(cutoff_hz), times)
     return smoothed.reshape(poses.shape).astype(poses.dtype)
 
@@ -115,7 +108,7 @@ def _window_starts(n, window, overlap):
     return starts
 
 
-def smooth_poses(poses, fps, cutoff_hz=CUTOFF_HZ, backend=None, window=WINDOW, overlap=OVERLAP):
+def smooth_poses(poses, fps, cutoff_hz=CUTOFF_HZ, backend="numpy", window=WINDOW, overlap=OVERLAP):
     """Smooth a whole sequence (T, J, D) window by window, cross-fading the overlaps."""
     poses = np.asarray(poses)
     n = len(poses)
