@@ -1,0 +1,34 @@
+"""Run by test_train_gan.py under torchrun (2 CPU processes, gloo): one DDP training
+step, then each rank writes its generator weights so the test can compare them."""
+
+import os
+import sys
+
+import numpy as np
+import torch
+import torch.distributed as dist
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from core.train_gan import GanTrainer, _distributed  # noqa: E402
+
+
+def main(out_dir):
+    torch.set_num_threads(1)
+    d = _distributed()
+    rng = np.random.default_rng(0)
+    windows = rng.normal(0, 0.5, (24, 64, 25, 2)).astype(np.float32)
+    styles = np.arange(24) % 2
+    config = {"seed": 0, "batch_size": 2, "windows_per_epoch": 4, "width": 0.25}
+    trainer = GanTrainer(windows, styles, ["a", "b"], config, dist=d)
+    before = trainer.G.block1.gcn.weight.detach().clone()
+    trainer.train_epoch()
+    after = trainer.G.block1.gcn.weight.detach()
+    assert not torch.equal(before, after)
+    np.save(os.path.join(out_dir, f"rank{d.get_rank()}.npy"), after.numpy())
+    print(f"rank {d.get_rank()} of {d.get_world_size()} ok")
+    dist.destroy_process_group()
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])

@@ -1,0 +1,88 @@
+import os
+import socket
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from core.train_gan import GanTrainer, balanced_indices, load_checkpoint, save_checkpoint
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def tiny_data(seed=0, count=32):
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 2 * np.pi, 64)[None, :, None, None]
+    base = rng.normal(0, 1, (1, 1, 25, 2))
+    windows = base + 0.3 * np.sin(t + rng.uniform(0, 6, (count, 1, 25, 2)))
+    return windows.astype(np.float32), np.arange(count) % 3
+
+
+CONFIG = {"seed": 3, "batch_size": 4, "windows_per_epoch": 8, "width": 0.25}
+
+
+def test_training_lowers_the_l1_term():
+    torch.set_num_threads(1)
+    windows, styles = tiny_data()
+    trainer = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, windows_per_epoch=16))
+    first = trainer.train_epoch()["l1"]
+    for _ in range(4):
+        last = trainer.train_epoch()["l1"]
+    assert last < 0.85 * first
+
+
+def test_resume_reproduces_the_same_weights(tmp_path):
+    torch.set_num_threads(1)
+    windows, styles = tiny_data(1)
+    straight = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
+    for _ in range(3):
+        straight.train_epoch()
+
+    interrupted = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
+    interrupted.train_epoch()
+    save_checkpoint(interrupted, tmp_path)
+    del interrupted
+    resumed = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
+    resumed.load_state(load_checkpoint(str(tmp_path)))
+    assert resumed.epoch == 1
+    resumed.train_epoch()
+    resumed.train_epoch()
+    for (name, a), b in zip(straight.G.state_dict().items(), resumed.G.state_dict().values()):
+        assert torch.equal(a, b), name
+    for a, b in zip(straight.D.state_dict().values(), resumed.D.state_dict().values()):
+        assert torch.equal(a, b)
+
+
+def test_class_balanced_sampling():
+    styles = np.array([0] * 1000 + [1] * 50 + [2] * 10)
+    idx = balanced_indices(np.random.default_rng(0), styles, 3, 3000)
+    counts = np.bincount(styles[idx], minlength=3)
+    assert (np.abs(counts - 1000) < 100).all()
+
+
+def test_diverging_loss_is_an_error_not_a_skip():
+    from core.errors import DanceError
+
+    windows, styles = tiny_data()
+    windows[:] = np.nan
+    trainer = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
+    with pytest.raises(DanceError, match="diverged"):
+        trainer.train_epoch()
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_ddp_one_step_with_two_cpu_processes(tmp_path):
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT)
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_addr=127.0.0.1",
+           f"--master_port={_free_port()}", os.path.join(ROOT, "tests", "ddp_one_step.py"), str(tmp_path)]
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    a, b = np.load(tmp_path / "rank0.npy"), np.load(tmp_path / "rank1.npy")
+    assert np.array_equal(a, b)  # gradients were averaged: both ranks hold the same model
