@@ -81,6 +81,7 @@ class MelClassifier(nn.Module):
         self.feat_std.copy_(torch.as_tensor(np.maximum(stats.std(axis=0), 1e-3), dtype=torch.float32))
 
     def forward(self, stats, patches=None):
+        """stats: the selected feature groups (n, n_features), standardised here."""
         z = (stats - self.feat_mean) / self.feat_std
         if self.head == "mlp":
             z = torch.relu(self.hidden(self.drop(z)))
@@ -96,7 +97,8 @@ def build_model(meta):
     n = len(meta["style_names"])
     if meta["front_end"] == "soundnet":
         return SoundNetClassifier(n)
-    return MelClassifier(n, meta.get("head", "linear"), meta.get("hidden", 64))
+    n_features = int(cr.feature_mask(meta.get("feature_groups")).sum())
+    return MelClassifier(n, meta.get("head", "linear"), meta.get("hidden", 64), n_features)
 
 
 def export_arrays(model):

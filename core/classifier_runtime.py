@@ -41,8 +41,28 @@ MEL_CNN_LAYERS = ((16, 2), (32, 2), (32, 2))
 PATCH_SCALE = 1.0 / 20.0  # dB -> about unit range
 
 
+# the statistics vector, in order: name -> length
+FEATURE_GROUPS = {
+    "shape": STAT_BANDS,  # spectral envelope (level-free)
+    "dynamics": STAT_BANDS,  # per-band std over time
+    "modulation": MOD_GROUPS * (len(MOD_EDGES_HZ) - 1),
+    "flux": MOD_GROUPS,
+    "tempo": 4,  # log tempo, pulse clarity, triple score, onset strength
+    "rhythm": tempo.RHYTHM_FEATURES - 4,  # onset autocorrelation, beat and fixed lags
+}
+
+
 def n_stat_features():
-    return STAT_BANDS * 2 + MOD_GROUPS * (len(MOD_EDGES_HZ) - 1) + MOD_GROUPS + tempo.RHYTHM_FEATURES
+    return sum(FEATURE_GROUPS.values())
+
+
+def feature_mask(groups=None):
+    """Boolean mask over the statistics vector selecting `groups` (all when None)."""
+    groups = list(FEATURE_GROUPS) if groups is None else list(groups)
+    unknown = set(groups) - set(FEATURE_GROUPS)
+    if unknown:
+        raise DanceError(f"unknown classifier feature groups {sorted(unknown)}; known: {', '.join(FEATURE_GROUPS)}")
+    return np.concatenate([np.full(n, name in groups) for name, n in FEATURE_GROUPS.items()])
 
 
 # ---------------------------------------------------------------- windows
@@ -90,14 +110,23 @@ class SongAnalysis:
         self.duration = len(self.samples) / float(RATE)
         self.logmel = af.log_mel(self.samples)
         self.env, self.env_fps = tempo.onset_envelope(self.samples, RATE)
+        self.bpm, _ = tempo.tempo_from_envelope(self.env, self.env_fps)
+        self.beat_frames = tempo.track_beats(self.env, self.env_fps, self.bpm)
 
     def mel_window(self, start):
         return _slice_padded(self.logmel, int(round(start * MEL_FPS)), WINDOW_MEL_FRAMES)
 
     def env_context(self, start):
+        """(onset envelope around the window, beat indices into it or None: songs
+        shorter than the context are repeated and their beats re-tracked)."""
         centre = start + WINDOW_SECONDS / 2
         length = int(round(RHYTHM_CONTEXT_SECONDS * self.env_fps))
-        return _slice_padded(self.env, int(round((centre - RHYTHM_CONTEXT_SECONDS / 2) * self.env_fps)), length)
+        first = int(round((centre - RHYTHM_CONTEXT_SECONDS / 2) * self.env_fps))
+        if len(self.env) < length:
+            return _slice_padded(self.env, first, length), None
+        first = int(min(max(0, first), len(self.env) - length))
+        beats = self.beat_frames[(self.beat_frames >= first) & (self.beat_frames < first + length)] - first
+        return self.env[first:first + length], beats
 
     def wave_window(self, start):
         return _slice_padded(self.samples, int(round(start * RATE)), WINDOW_SAMPLES)
@@ -107,7 +136,7 @@ def _pool_bands(values, n_out=STAT_BANDS):
     return values.reshape(n_out, -1).mean(axis=1)
 
 
-def mel_stats(logmel_window, env_context):
+def mel_stats(logmel_window, env_context, beat_frames=None):
     """Fixed-length description of one window: spectral shape (level-free), per-band
     dynamics, modulation spectrum of 4 band groups, onset flux, tempo/meter/rhythm."""
     band_mean = logmel_window.mean(axis=0)
@@ -124,7 +153,7 @@ def mel_stats(logmel_window, env_context):
         mod.append(spec[sel].mean(axis=0) if sel.any() else np.zeros(MOD_GROUPS))
     mod = np.log1p(np.stack(mod, axis=1)).ravel()  # (groups * bands)
     flux = np.maximum(0.0, np.diff(logmel_window, axis=0)).reshape(len(logmel_window) - 1, MOD_GROUPS, -1).mean(axis=(0, 2))
-    rhythm = tempo.rhythm_features(env_context)
+    rhythm = tempo.rhythm_features(env_context, tempo.ENV_FPS, beat_frames)
     return np.concatenate([shape, dyn, mod, np.log1p(flux), rhythm]).astype(np.float32)
 
 
@@ -133,7 +162,7 @@ def mel_inputs(analysis, starts):
     stats, patches = [], []
     for s in starts:
         win = analysis.mel_window(s)
-        stats.append(mel_stats(win, analysis.env_context(s)))
+        stats.append(mel_stats(win, *analysis.env_context(s)))
         patches.append((af.normalise_bands(win).T * PATCH_SCALE)[None])
     return np.stack(stats).astype(np.float32), np.stack(patches).astype(np.float32)
 
@@ -251,12 +280,13 @@ class ClassifierRuntime:
         if self.front_end not in FRONT_ENDS:
             raise DanceError(f"{path}: unknown classifier front end '{self.front_end}'")
         n = len(self.style_names)
+        self.mask = feature_mask(meta.get("feature_groups"))
         if self.front_end == "soundnet":
             check_shapes(path, self.arrays, soundnet_shapes(n))
         else:
             if self.head not in MEL_HEADS:
                 raise DanceError(f"{path}: unknown classifier head '{self.head}'")
-            check_shapes(path, self.arrays, mel_shapes(n, self.head, n_stat_features(), meta.get("hidden", 64)))
+            check_shapes(path, self.arrays, mel_shapes(n, self.head, int(self.mask.sum()), meta.get("hidden", 64)))
 
     @classmethod
     def load(cls, path):
@@ -277,7 +307,10 @@ class ClassifierRuntime:
 
     def mel_logits(self, stats, patches=None):
         a = self.arrays
-        z = (np.asarray(stats, dtype=np.float32) - a["feat_mean"]) / a["feat_std"]
+        stats = np.asarray(stats, dtype=np.float32)
+        if stats.shape[1] != len(a["feat_mean"]):  # full statistics vector: select the trained groups
+            stats = stats[:, self.mask]
+        z = (stats - a["feat_mean"]) / a["feat_std"]
         if self.head == "mlp":
             z = np.maximum(0.0, z @ a["hidden.weight"].T + a["hidden.bias"])
         elif self.head == "cnn":

@@ -11,7 +11,10 @@ from .errors import DanceError
 COMMANDS = {
     "generate": ".cmd_generate",
     "train": ".cmd_train",
+    "classify": ".cmd_classify",
     "export": ".cmd_export",
+    "evaluate": ".cmd_evaluate",
+    "bench": ".cmd_bench",
 }
 
 

@@ -97,7 +97,12 @@ class LiftOptions:
     length_percentile: float = 95.0  # of projected lengths, estimates a bone's true 2D length
     contact_height: float = 0.10  # torso lengths above the floor
     contact_speed: float = 0.8  # torso lengths per second
+    # Off by default: the lowest foot is on the floor in every frame. Generated 2D
+    # poses bob up and down, and that is rarely a real jump.
+    keep_jumps: bool = False
     jump_threshold: float = 0.15  # torso lengths above the running floor line = airborne
+    max_jump: float = 0.8  # torso lengths: the highest a jump may lift the feet
+    max_air_time: float = 0.8  # seconds: longer "flights" are noise and stay grounded
     direction_smoothing: float = 0.08  # seconds (Gaussian sigma) on the 3D bone directions
     lock_feet: bool = True
     lock_blend_frames: int = 4
@@ -108,6 +113,11 @@ class Lifted:
     joints: np.ndarray  # (N, 25, 3) avatar frame, the target skeleton's units
     contacts: np.ndarray  # (N, 2) bool, columns (left, right)
     signs: np.ndarray  # (N, 24) chosen depth sign of each bone (+1: far end away from the camera)
+
+    @property
+    def foot_height(self):
+        """(N,) height of the lowest foot joint: 0 on the ground, > 0 in a jump."""
+        return self.joints[:, list(FOOT_JOINTS["left"] + FOOT_JOINTS["right"]), 2].min(axis=1)
 
 
 def estimate_data_lengths(poses, percentile=95.0):
@@ -124,6 +134,45 @@ def estimate_data_lengths(poses, percentile=95.0):
     est = np.maximum(est, 0.6 * prior)
     est[FORESHORTENED_BONES] = np.maximum(est[FORESHORTENED_BONES], prior[FORESHORTENED_BONES])
     return est
+
+
+SCALE_BONES = np.array(sorted(BONE_OF[(J[a], J[b])] for a, b in (
+    ("Neck", "MidHip"), ("RShoulder", "RElbow"), ("LShoulder", "LElbow"), ("RElbow", "RWrist"),
+    ("LElbow", "LWrist"), ("RHip", "RKnee"), ("LHip", "LKnee"), ("RKnee", "RAnkle"), ("LKnee", "LAnkle"))))
+
+
+def _running_max(x, window):
+    half = window // 2
+    padded = np.pad(x, half, mode="edge")
+    return np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).max(axis=-1)
+
+
+def frame_scales(poses, lengths, fps):
+    """(N,) image size of the body in each frame relative to `lengths` (scaled
+    orthographic camera): no bone can look longer than it is, and some major bone is
+    nearly parallel to the image plane at any time, so the second-largest ratio of
+    projected to true length, held over half a second and smoothed, tracks the body
+    moving toward or away from the camera."""
+    ratios = bone_lengths(poses)[:, SCALE_BONES] / lengths[SCALE_BONES][None, :]
+    raw = np.sort(ratios, axis=1)[:, -2]
+    held = _running_max(raw, max(1, int(round(0.5 * fps))) | 1)
+    return np.maximum(gaussian_smooth(held, 0.25 * fps), 1e-6)
+
+
+def normalise_scale(poses, fps, percentile, data_lengths=None):
+    """Poses divided by their per-frame scale, and the data's bone lengths in those
+    units (estimated unless given). Two rounds: prior proportions, then the data's."""
+    if data_lengths is not None:
+        scales = frame_scales(poses, data_lengths, fps)
+        scales = scales / np.median(scales)
+        return poses / scales[:, None, None], data_lengths
+    torso = np.median(torso_length(poses))
+    lengths = bone_lengths(DEFAULT_REST_JOINTS) / torso_length(DEFAULT_REST_JOINTS) * torso
+    for _ in range(2):
+        scales = frame_scales(poses, lengths, fps)
+        scales = scales / np.median(scales)
+        lengths = estimate_data_lengths(poses / scales[:, None, None], percentile)
+    return poses / scales[:, None, None], lengths
 
 
 def _candidates(poses, data_lengths):
@@ -189,7 +238,18 @@ def _horizontal_forward(right):
     return f / np.maximum(np.linalg.norm(f, axis=-1, keepdims=True), 1e-9)
 
 
-def _solve_core(dirs, lengths, w_prior, w_smooth):
+def facing_cues(poses, lengths):
+    """(N,) signed evidence, in [-1, 1], that the body faces toward +x (viewer's right)
+    from the nose-to-ears and toes-to-heels offsets in the image."""
+    head = poses[:, J["Nose"], 0] - 0.5 * (poses[:, J["LEar"], 0] + poses[:, J["REar"], 0])
+    toes = 0.5 * ((poses[:, J["LBigToe"], 0] - poses[:, J["LHeel"], 0])
+                  + (poses[:, J["RBigToe"], 0] - poses[:, J["RHeel"], 0]))
+    head_len = lengths[_bone("Neck", "Nose")]
+    foot_len = lengths[_bone("LAnkle", "LBigToe")] + lengths[_bone("LAnkle", "LHeel")]
+    return np.clip(head / head_len, -1, 1) * 0.5 + np.clip(toes / foot_len, -1, 1) * 0.5
+
+
+def _solve_core(dirs, lengths, w_prior, w_smooth, cues):
     """Torso, hip line and shoulder line: 8 states. Hips and shoulders are lines through
     the mid-hip / neck, so each side takes the opposite sign of the other."""
     b_torso, b_rh, b_lh = _bone("MidHip", "Neck"), _bone("MidHip", "RHip"), _bone("MidHip", "LHip")
@@ -208,7 +268,11 @@ def _solve_core(dirs, lengths, w_prior, w_smooth):
     forward = _horizontal_forward(hip_r + sh_r)
     twist = ((hip_r - sh_r) ** 2).sum(-1)
     lean_back = _relu(-(g[:, :, 0] * forward).sum(-1))
-    unary = w_prior * (1.0 * twist + 0.5 * lean_back)
+    # Which way the body turns is invisible in the hip and shoulder lines alone, but
+    # the nose sits in front of the ears and the toes in front of the heels: their
+    # sideways offset in the image has the sign of the facing's x component.
+    turn = _relu(-forward[..., 0] * cues[:, None])
+    unary = w_prior * (1.0 * twist + 0.5 * lean_back + 3.0 * turn)
     path = viterbi(unary, _transition(g, w_smooth))
     signs = np.ones((n, NUM_BONES))
     chosen = states[path]
@@ -265,10 +329,10 @@ def _limb_groups():
 LIMB_GROUPS = _limb_groups()
 
 
-def choose_depth_signs(dirs, lengths, fps, options):
+def choose_depth_signs(dirs, lengths, fps, options, cues):
     """(N, 24) sign per bone and (N, 3) the body's horizontal forward."""
     w_prior = options.prior * 15.0 / float(fps)
-    signs, forward = _solve_core(dirs, lengths, w_prior, options.smoothness)
+    signs, forward = _solve_core(dirs, lengths, w_prior, options.smoothness, cues)
     fwd = forward[:, None, :]
     n = dirs.shape[0]
     max_states = 8
@@ -338,12 +402,18 @@ def _box_smooth(x, width):
 
 def place_on_floor(joints, fps, torso, options):
     """Shift each frame vertically so the lowest foot touches z = 0, except while the
-    feet are clearly above the running floor line (a jump keeps its height)."""
+    feet are clearly above the running floor line for a short time (a jump keeps its
+    height, up to max_jump)."""
     feet = list(FOOT_JOINTS["left"] + FOOT_JOINTS["right"])
     low = joints[:, feet, 2].min(axis=1)
     window = max(3, int(round(2.0 * fps)) | 1)
     floor = _running_percentile(low, window, 10.0)
-    lift = np.maximum(0.0, low - floor - options.jump_threshold * torso)
+    lift = np.minimum(np.maximum(0.0, low - floor - options.jump_threshold * torso), options.max_jump * torso)
+    for a, b in _spans(lift > 0):
+        if b - a > options.max_air_time * fps:
+            lift[a:b] = 0.0
+    if not options.keep_jumps:
+        lift[:] = 0.0
     shift = lift - low  # lowest foot ends at `lift` (0 when grounded)
     out = joints.copy()
     out[:, :, 2] += shift[:, None]
@@ -451,14 +521,14 @@ def lift(poses, target_lengths, fps, options=None, data_lengths=None):
     target_lengths = np.asarray(target_lengths, dtype=np.float64)
     if target_lengths.shape != (NUM_BONES,) or not (target_lengths > 0).all():
         raise DanceError("target skeleton bone lengths must be 24 positive numbers")
-    if data_lengths is None:
-        data_lengths = estimate_data_lengths(poses, options.length_percentile)
-    data_lengths = np.asarray(data_lengths, dtype=np.float64)
+    if data_lengths is not None:
+        data_lengths = np.asarray(data_lengths, dtype=np.float64)
+    shape_poses, data_lengths = normalise_scale(poses, fps, options.length_percentile, data_lengths)
     torso_t = target_lengths[_bone("Neck", "MidHip")]
     scale = torso_t / data_lengths[_bone("Neck", "MidHip")]
 
-    dirs, _ = _candidates(poses, data_lengths)
-    signs, _ = choose_depth_signs(dirs, data_lengths, fps, options)
+    dirs, _ = _candidates(shape_poses, data_lengths)
+    signs, _ = choose_depth_signs(dirs, data_lengths, fps, options, facing_cues(shape_poses, data_lengths))
     root = np.zeros((len(poses), 3))
     root[:, 0] = poses[:, MID_HIP, 0] * scale
     root[:, 2] = poses[:, MID_HIP, 1] * scale

@@ -378,6 +378,30 @@ def forward_kinematics(rig, rotations, hips_location, hips):
     return out
 
 
+FOOT_ROLES = ("foot.L", "foot.R", "toe.L", "toe.R")
+
+
+def ground_pose(rig, pose, foot_height, up):
+    """Move the hips along `up` (armature space) so the rig's lowest foot point (heads
+    and tails of its foot and toe bones, or shin bones if it has none) is `foot_height` (N,) above where
+    it is at rest: the posed rig's own feet, not the lifted joints, meet the floor."""
+    mats = forward_kinematics(rig, pose.rotations, pose.hips_location, pose.hips)
+    feet = [i for role in FOOT_ROLES if role in rig.roles for i in rig.roles[role]]
+    feet = feet or [rig.roles[r][-1] for r in ("shin.L", "shin.R")]
+    # points of each foot bone at rest, in the bone's own space: head (origin) and tail
+    foot_mats = mats[:, feet]
+    heads = foot_mats[..., :3, 3]
+    tail_local = np.einsum("bij,bj->bi", np.linalg.inv(rig.rest[feet])[:, :3, :3],
+                           rig.tails[feet] - rig.heads[feet])
+    tails = heads + np.einsum("nbij,bj->nbi", foot_mats[..., :3, :3], tail_local)
+    posed = np.concatenate([heads, tails], axis=1) @ up
+    rest = np.concatenate([rig.heads[feet], rig.tails[feet]]) @ up
+    shift = foot_height - (posed.min(axis=1) - rest.min())
+    hips_rot = rig.rest[pose.hips][:3, :3]
+    pose.hips_location = pose.hips_location + (shift[:, None] * up[None, :]) @ hips_rot
+    return pose
+
+
 def rig_lengths(rest_joints_arm):
     """(24,) bone lengths of the rig's BODY_25 rest skeleton (armature units)."""
     return bone_lengths(rest_joints_arm)

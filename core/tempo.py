@@ -104,15 +104,19 @@ def track_beats(env, fps, bpm):
     back = np.full(n, -1, dtype=np.int64)
     offsets = np.arange(-int(round(2 * period)), -int(round(period / 2)) + 1)
     penalty = -TIGHTNESS * np.log(-offsets / period) ** 2
-    for t in range(n):
-        prev = t + offsets
+    # every predecessor of t lies at least period/2 earlier, so a block of that many
+    # frames depends only on frames before it and is computed in one vector step
+    block = max(1, -int(offsets[-1]))
+    for b0 in range(0, n, block):
+        t = np.arange(b0, min(n, b0 + block))
+        prev = t[:, None] + offsets[None, :]
         ok = prev >= 0
-        if not ok.any():
-            continue
-        cand = score[prev[ok]] + penalty[ok]
-        j = int(np.argmax(cand))
-        score[t] = local[t] + cand[j]
-        back[t] = prev[ok][j]
+        cand = np.where(ok, score[np.maximum(prev, 0)] + penalty[None, :], -np.inf)
+        j = np.argmax(cand, axis=1)
+        best = cand[np.arange(len(t)), j]
+        has = np.isfinite(best)
+        score[t[has]] = local[t[has]] + best[has]
+        back[t[has]] = prev[np.arange(len(t)), j][has]
     # last beat: best score within the final period, among frames with real onsets
     tail = np.arange(max(0, n - int(round(period))), n)
     t = int(tail[np.argmax(score[tail])])
@@ -165,14 +169,16 @@ RHYTHM_SECONDS_LAGS = np.geomspace(0.1, 2.0, 16)
 RHYTHM_FEATURES = 4 + len(RHYTHM_BEAT_LAGS) + len(RHYTHM_SECONDS_LAGS)
 
 
-def rhythm_features(env, fps=ENV_FPS):
+def rhythm_features(env, fps=ENV_FPS, beat_frames=None):
     """Tempo and meter descriptors of one window of onset envelope, for the classifier:
     log2 tempo / 120, pulse clarity, triple score, mean onset strength, the onset
-    autocorrelation at beat-relative lags and at fixed lags (log-spaced 0.1-2 s)."""
+    autocorrelation at beat-relative lags and at fixed lags (log-spaced 0.1-2 s).
+    beat_frames: beats already tracked over a longer stretch (indices into env), else
+    they are tracked here."""
     env = np.asarray(env, dtype=np.float64)
     ac = autocorrelation(env)
     bpm, clarity = tempo_from_envelope(env, fps)
-    beats = track_beats(env, fps, bpm)
+    beats = track_beats(env, fps, bpm) if beat_frames is None else np.asarray(beat_frames, dtype=np.int64)
     _, triple = meter_from_beats(env, beats)
     period = fps * 60.0 / bpm
 

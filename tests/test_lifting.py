@@ -106,12 +106,12 @@ def test_no_frame_to_frame_depth_flips(dance):
 
 def test_viewer_right_is_the_avatars_left():
     truth = synthetic_dance(n=60, seed=1, yaw_amp=0.0)
-    truth[:, J["LWrist"], 2] += 0.0
     poses = project(truth)
     assert (poses[:, J["LShoulder"], 0] > poses[:, J["RShoulder"], 0]).all()  # facing the viewer
     lifted = lift(poses, bone_lengths(DEFAULT_REST_JOINTS), FPS)
-    assert (lifted.joints[:, J["LShoulder"], 0] > 0).all()
-    assert (lifted.joints[:, J["RShoulder"], 0] < 0).all()
+    neck_x = lifted.joints[:, J["Neck"], 0]
+    assert (lifted.joints[:, J["LShoulder"], 0] > neck_x).all()  # the avatar's left is +X
+    assert (lifted.joints[:, J["RShoulder"], 0] < neck_x).all()
     nose_ahead = lifted.joints[:, J["Nose"], 1] - lifted.joints[:, J["Neck"], 1]
     assert (nose_ahead < 0).mean() > 0.95  # the face looks toward -Y
     toes_ahead = lifted.joints[:, J["LBigToe"], 1] - lifted.joints[:, J["LAnkle"], 1]
@@ -121,16 +121,17 @@ def test_viewer_right_is_the_avatars_left():
 def test_feet_on_floor_and_jumps_keep_their_height():
     truth = synthetic_dance(n=240, seed=5)
     jump = np.zeros(240)
-    jump[100:130] = 0.4 * np.sin(np.linspace(0, np.pi, 30))
+    jump[100:118] = 0.3 * np.sin(np.linspace(0, np.pi, 18))  # a 0.3 m jump, 0.6 s flight
     truth[..., 2] += jump[:, None]
     poses = project(truth)
     lengths = bone_lengths(DEFAULT_REST_JOINTS)
-    lifted = lift(poses, lengths, FPS)
-    feet = list(lifting.FOOT_JOINTS["left"] + lifting.FOOT_JOINTS["right"])
-    low = lifted.joints[:, feet, 2].min(axis=1)
+    lifted = lift(poses, lengths, FPS, LiftOptions(keep_jumps=True))
+    low = lifted.foot_height
     assert np.abs(low[:90]).max() < 0.02 and np.abs(low[140:]).max() < 0.02
-    assert low[115] > 0.15  # the jump's apex is in the air
+    assert low[109] > 0.15  # the jump's apex is in the air
     assert low.min() > -0.02
+    grounded = lift(poses, lengths, FPS).foot_height  # default: always on the floor
+    assert np.abs(grounded).max() < 0.02
 
 
 def test_foot_locking_stops_planted_feet_sliding():

@@ -45,6 +45,13 @@ def test_a_planted_foot_that_slides_is_counted():
         assert result["ratio"] == pytest.approx(0.5, abs=0.02)
 
 
+def test_3d_ground_can_be_found_from_the_feet():
+    joints = still()
+    joints[..., 2] += 0.04  # soles 4 cm above z = 0, as motion-capture markers leave them
+    assert foot_skating_3d(joints, FPS)["contact_frames"] == 0
+    assert foot_skating_3d(joints, FPS, ground="auto")["contact_frames"] > 100
+
+
 def test_a_swinging_foot_in_the_air_is_not_a_contact():
     joints = still()
     joints[:, LEFT_FOOT, 2] += 0.3  # lifted 30 cm

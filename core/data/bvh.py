@@ -5,7 +5,8 @@ Each joint's local rotation is the product of its rotation channels in file orde
 W = W_parent R, and its position p = p_parent + W_parent t, where t is the joint's
 OFFSET, or its position channels when it has them (exporters such as Blender write the
 root's absolute location there). `End Site`s become points named '<joint>_end'. The
-frame rate is 1 / `Frame Time`.
+frame rate is 1 / `Frame Time`, snapped to a whole number when it is within rounding of
+one (0.0333333 s is 30 fps).
 
 Units are not stored: `scale` (metres per file unit) may be given, else it is chosen
 from the rest pose so the skeleton is about 1.7 m tall (m, cm, inches, CMU's 1/0.45
@@ -151,8 +152,11 @@ def load_bvh(path, scale=None, up=None):
             raise DanceError(f"{path}: the rest pose has zero size; pass the unit scale explicitly")
         scale = min(UNIT_CANDIDATES, key=lambda s: abs(np.log(s * height / HEIGHT_GUESS)))
     up = up or _up_axis(rest, names)
+    fps = 1.0 / frame_time
+    if abs(fps - round(fps)) < 0.005 * fps / 30.0:  # 'Frame Time: 0.0333333' means 30 fps
+        fps = float(round(fps))
     return JointMotion(
         names=names, parents=tuple(j.parent for j in joints), positions=pos * scale, rotations=rot,
-        rest=rest * scale, fps=1.0 / frame_time, up=up, source=path, kind="bvh",
+        rest=rest * scale, fps=fps, up=up, source=path, kind="bvh",
         meta={"scale": scale, "frame_time": frame_time},
     )

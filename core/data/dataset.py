@@ -6,7 +6,8 @@ Sources (detected from the folder's layout):
 - "bvh": `<root>/<style>/**/*.bvh` (frame rate from each file);
 - "original": the paper's dataset, `<root>/<style>/<clip>/openpose/json/*.json` or
   `<root>/<style>/<clip>/data/*.npy`, 15 fps.
-3D sources become BODY_25 in 3D, are resampled to `fps`, and are seen by several
+3D sources become BODY_25 in 3D, have capture glitches repaired (core.data.repair), are
+resampled to `fps`, and are seen by several
 virtual cameras (front-biased yaws relative to where the dancer faces, jittered
 distance, elevation and aim height, each also mirrored). 2D sources are gap-filled and
 resampled, without camera augmentation. Windows of `window` frames are cut with
@@ -20,7 +21,7 @@ import os
 import sys
 import time
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -33,9 +34,10 @@ from .camera import camera_rig, project
 from .gapfill import fill_missing
 from .normalise import METHODS, normalise
 from .openpose import ORIGINAL_FPS, find_original_clips, load_clip
+from .repair import repair_glitches
 from .resample import resample
 
-CACHE_VERSION = 1
+CACHE_VERSION = 3
 DEFAULT_YAWS = (0.0, 25.0, -25.0, 50.0, -50.0, 90.0, -90.0, 180.0)  # degrees from the dancer's facing
 MIN_JOINTS_IN_FRAME = 8  # 2D frames with fewer detected joints split a clip
 SPLITS = ("train", "val", "all")
@@ -208,21 +210,27 @@ def _fingerprint(data_dir, settings):
     return h.hexdigest()[:16]
 
 
-def _split_groups(clips, val_fraction, seed):
-    """{group: is_val}, per style a seeded choice of ~val_fraction of its groups."""
-    by_style = {}
-    for clip in clips:
-        by_style.setdefault(clip.style, set()).add(clip.group)
+def _split_groups(group_frames, val_fraction, seed):
+    """{group: is_val}. `group_frames`: {style: {group: frames}}. Per style, groups are
+    visited in a seeded random order and held out until they hold about `val_fraction`
+    of the style's frames (whole groups only; at least one on each side when a style
+    has two or more groups)."""
     rng = np.random.default_rng(int(seed))
     val = {}
-    for style in sorted(by_style):
-        groups = sorted(by_style[style])
-        n_val = int(round(val_fraction * len(groups)))
-        if len(groups) >= 2:
-            n_val = min(max(n_val, 1), len(groups) - 1) if val_fraction > 0 else 0
-        else:
-            n_val = 0
-        chosen = set(rng.permutation(groups)[:n_val].tolist())
+    for style in sorted(group_frames):
+        frames = group_frames[style]
+        groups = sorted(frames)
+        target = val_fraction * sum(frames.values())
+        chosen, held = set(), 0
+        if len(groups) >= 2 and val_fraction > 0:
+            for g in rng.permutation(groups).tolist():
+                if held >= 0.75 * target or len(chosen) == len(groups) - 1:
+                    break
+                if held + frames[g] <= 1.5 * target:
+                    chosen.add(g)
+                    held += frames[g]
+            if not chosen:
+                chosen.add(min(groups, key=lambda g: (frames[g], g)))
         for g in groups:
             val[g] = g in chosen
     return val
@@ -288,10 +296,13 @@ def _build(data_dir, kind, settings, log):
         raise DanceError(f"{data_dir} holds no usable clips")
     fps, window = settings["fps"], settings["window"]
     # load and resample every clip first: strides depend on how much data each style has
-    sequences = []
+    sequences, repairs = [], {}
     for n, clip in enumerate(clips, 1):
         seq, src_fps = clip.load()
         if clip.dims == 3:
+            seq, replaced, unpaired = repair_glitches(seq, src_fps)
+            if replaced or unpaired:
+                repairs[clip.clip_id] = {"joint_frames_interpolated": replaced, "single_jumps_left": unpaired}
             pieces = [resample(seq, src_fps, fps)]
         else:
             min_src = int(np.ceil(window * src_fps / fps)) + 1
@@ -313,7 +324,13 @@ def _build(data_dir, kind, settings, log):
     most = max(frames_per_style.values())
     stride_of = {s: settings["scarce_stride"] if frames_per_style[s] < 0.5 * most else settings["stride"]
                  for s in style_names}
-    val_of_group = _split_groups([c for c, ps in sequences if ps], settings["val_fraction"], settings["seed"])
+    group_frames = {}
+    for clip, pieces in sequences:
+        if pieces:
+            per_style = group_frames.setdefault(clip.style, {})
+            per_style[clip.group] = per_style.get(clip.group, 0) + sum(len(p) for p in pieces)
+    val_of_group = _split_groups(group_frames, settings["val_fraction"], settings["seed"])
+    cameras = {}  # clip -> per piece, per view: yaw, elevation (rad), distance, target x, y, z (m)
     parts = {k: [] for k in ("windows", "styles", "clip_ids", "views", "mirrored", "starts", "is_val")}
     for clip, pieces in sequences:
         if not pieces:
@@ -326,12 +343,10 @@ def _build(data_dir, kind, settings, log):
                 facing = float(np.angle(np.exp(1j * facing_yaw(head)).mean()))
                 centre = piece[:, 8, :2].mean(axis=0)
                 cams = camera_rig(centre, facing, settings["yaws"], rng)
-                views = [(v, m, project(piece, cam) if not m else None, cam)
-                         for v, cam in enumerate(cams) for m in ((False, True) if settings["mirror"] else (False,))]
-                images = []
-                for v, m, _, cam in views:
-                    from dataclasses import replace
-                    images.append((v, m, project(piece, replace(cam, mirror=m))))
+                cameras.setdefault(clip.clip_id, []).append(
+                    [[c.yaw, c.elevation, c.distance, *c.target] for c in cams])
+                mirrors = (False, True) if settings["mirror"] else (False,)
+                images = [(v, m, project(piece, replace(cam, mirror=m))) for v, cam in enumerate(cams) for m in mirrors]
             else:
                 images = [(-1, False, piece)]
             for v, m, image in images:
@@ -350,7 +365,7 @@ def _build(data_dir, kind, settings, log):
     normalised, params = normalise(raw, settings["normalisation"])
     val_clips = sorted({c.clip_id for c, ps in sequences if ps and val_of_group[c.group]})
     info = {"source": kind, "data_dir": data_dir, "notes": notes, "strides": stride_of,
-            "frames_per_style": frames_per_style, "val_clips": val_clips,
+            "frames_per_style": frames_per_style, "val_clips": val_clips, "cameras": cameras, "glitch_repairs": repairs,
             "build_seconds": round(time.time() - started, 2), "settings": settings}
     data = MotionWindows(
         windows=normalised.astype(np.float32), styles=np.concatenate(parts["styles"]).astype(np.int64),

@@ -68,13 +68,19 @@ def foot_skating_2d(poses, fps, height=CONTACT_HEIGHT, speed=SKATE_SPEED, window
     return _summary(counts)
 
 
-def foot_skating_3d(joints, fps, height=CONTACT_HEIGHT, speed=SKATE_SPEED, ground=0.0):
-    """Same for a lifted (T, 25, 3) sequence, Z up, metres, ground plane z = `ground`."""
+def foot_skating_3d(joints, fps, height=CONTACT_HEIGHT, speed=SKATE_SPEED, ground=0.0, percentile=5.0):
+    """Same for a lifted (T, 25, 3) sequence, Z up, metres, ground plane z = `ground`;
+    ground="auto" takes a low percentile of the foot heights (motion capture, whose
+    markers put the soles a little above or below z = 0)."""
     arr = sequence(joints, 3, name="3D joints", min_frames=2)
     fps = positive(fps, "fps")
     scale = torso_length(arr)
     arr = arr / scale
-    floor = np.full(len(arr), ground / scale)
+    if ground == "auto":
+        feet = np.concatenate([arr[:, list(p), 2] for p in FOOT_POINTS.values()], axis=1)
+        floor = np.full(len(arr), np.percentile(feet.min(axis=1), percentile))
+    else:
+        floor = np.full(len(arr), float(ground) / scale)
     counts = {
         foot: _skating(arr[:, list(p), 2], arr[:, list(p), :2], floor, fps, height, speed)
         for foot, p in FOOT_POINTS.items()

@@ -7,6 +7,8 @@ sides) into: TRAIN (the feature extractor), and two reference halves A and B. FI
 generated set is FID(A, G) with G subsampled to B's size per style, and the real data's
 own value beside it is FID(A, B): both have the same sample sizes, so the same bias."""
 
+import os
+
 import numpy as np
 
 from ..errors import DanceError
@@ -55,11 +57,52 @@ def _subsample(idx, count, rng):
     return np.sort(rng.choice(idx, size=count, replace=False))
 
 
+def _signature(r_win, g_win, seed, epochs, shrinkage, max_generated):
+    """Identifies the inputs and settings a checkpoint belongs to."""
+    import hashlib
+
+    h = hashlib.sha1()
+    for arr in (r_win, g_win):
+        h.update(str(arr.shape).encode())
+        h.update(np.ascontiguousarray(arr[:: max(1, len(arr) // 50)], dtype=np.float32).tobytes())
+    h.update(f"{seed}|{epochs}|{shrinkage}|{max_generated}".encode())
+    return h.hexdigest()
+
+
+def _load_checkpoint(path, signature):
+    import json
+
+    if not path or not os.path.isfile(path + ".json"):
+        return [], None
+    with open(path + ".json") as f:
+        saved = json.load(f)
+    if saved.get("signature") != signature or not os.path.isfile(path + ".npz"):
+        return [], None
+    with np.load(path + ".npz", allow_pickle=False) as data:
+        first = {k: data[k] for k in data.files}
+    return saved["records"], first
+
+
+def _save_checkpoint(path, signature, records, first):
+    import json
+
+    if not path:
+        return
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    np.savez(path + ".tmp.npz", **first)
+    os.replace(path + ".tmp.npz", path + ".npz")
+    with open(path + ".tmp.json", "w") as f:
+        json.dump({"signature": signature, "records": records}, f)
+    os.replace(path + ".tmp.json", path + ".json")
+
+
 def learned_metrics(real, generated, style_names, repeats=5, seed=0, epochs=12, shrinkage="auto",
-                    max_generated=800, progress=print):
+                    max_generated=800, progress=print, checkpoint=None):
     """`real`: dict windows (M, 64, 25, 2), styles (M,), groups (M,) clip ids or None.
     `generated`: dict windows, styles (ids into `style_names`). Returns a dict of
-    mean/std summaries per style and overall, plus the first repeat's features."""
+    mean/std summaries per style and overall, plus the first repeat's features.
+    With `checkpoint` (a path without extension) finished repeats are saved and a rerun
+    on the same inputs and settings resumes after them."""
     from .stgcn_features import accuracy, extract_features, train_classifier
 
     num_styles = len(style_names)
@@ -70,14 +113,14 @@ def learned_metrics(real, generated, style_names, repeats=5, seed=0, epochs=12, 
                          "generate longer or more dances (at least 4 windows)")
     train, part_a, part_b = split_by_group(r_sty, real.get("groups"), seed)
     evaluation = np.concatenate([part_a, part_b])
-    rng = np.random.default_rng(seed)
-    g_keep = _subsample(np.arange(len(g_win)), max_generated, rng)
+    g_keep = _subsample(np.arange(len(g_win)), max_generated, np.random.default_rng(seed))
     styles = [s for s in range(num_styles) if (r_sty[part_a] == s).sum() >= 2 and (r_sty[part_b] == s).sum() >= 2]
+    signature = _signature(r_win, g_win, seed, epochs, shrinkage, max_generated)
+    records, first = _load_checkpoint(checkpoint, signature)
+    if records:
+        progress(f"learned features: resuming after {len(records)} finished repeats ({checkpoint}.json)")
 
-    runs = {key: [] for key in ("fid", "fid_real", "gan_test", "gan_train", "real_accuracy")}
-    per_style = {name: {key: [] for key in runs} for name in (style_names[s] for s in styles)}
-    first = None
-    for r in range(repeats):
+    for r in range(len(records), repeats):
         progress(f"learned features: repeat {r + 1}/{repeats}: training the style classifier on "
                  f"{len(train)} real windows")
         model = train_classifier(r_win[train], r_sty[train], num_styles, seed + r, epochs=epochs)
@@ -91,32 +134,33 @@ def learned_metrics(real, generated, style_names, repeats=5, seed=0, epochs=12, 
         g_model = train_classifier(g_win[g_keep], g_sty[g_keep], num_styles, seed + 1000 + r, epochs=epochs)
         gan_train, gan_train_per = accuracy(g_model, r_win[evaluation], r_sty[evaluation])
 
-        fids, fids_real = [], []
+        record = {"per_style": {}}
         for s in styles:
-            name = style_names[s]
             a, b, g = f_a[r_sty[part_a] == s], f_b[r_sty[part_b] == s], np.nonzero(g_sty == s)[0]
             g = _subsample(g, len(b), np.random.default_rng(seed + r))
-            value = fid(a, f_g[g], shrinkage) if len(g) >= 2 else None
-            value_real = fid(a, b, shrinkage)
-            fids.append(value)
-            fids_real.append(value_real)
-            per_style[name]["fid"].append(value)
-            per_style[name]["fid_real"].append(value_real)
-            per_style[name]["gan_test"].append(gan_test_per.get(s))
-            per_style[name]["gan_train"].append(gan_train_per.get(s))
-            per_style[name]["real_accuracy"].append(real_per.get(s))
-        runs["fid"].append(np.mean([v for v in fids if v is not None]) if any(v is not None for v in fids) else None)
-        runs["fid_real"].append(float(np.mean(fids_real)))
-        runs["gan_test"].append(gan_test)
-        runs["gan_train"].append(gan_train)
-        runs["real_accuracy"].append(real_acc)
-        progress(f"  FID {runs['fid'][-1]:.2f} (real {runs['fid_real'][-1]:.2f}), GAN-train {gan_train:.2f}")
+            record["per_style"][style_names[s]] = {
+                "fid": fid(a, f_g[g], shrinkage) if len(g) >= 2 else None,
+                "fid_real": fid(a, b, shrinkage),
+                "gan_test": gan_test_per.get(s), "gan_train": gan_train_per.get(s), "real_accuracy": real_per.get(s)}
+        fids = [d["fid"] for d in record["per_style"].values() if d["fid"] is not None]
+        record.update(fid=float(np.mean(fids)) if fids else None,
+                      fid_real=float(np.mean([d["fid_real"] for d in record["per_style"].values()])),
+                      gan_test=gan_test, gan_train=gan_train, real_accuracy=real_acc)
+        records.append(record)
         if first is None:
             first = {"real": np.concatenate([f_a, f_b]), "real_styles": np.concatenate([r_sty[part_a], r_sty[part_b]]),
                      "generated": f_g}
+        _save_checkpoint(checkpoint, signature, records, first)
+        fid_text = "n/a" if record["fid"] is None else f"{record['fid']:.2f}"
+        progress(f"  FID {fid_text} (real {record['fid_real']:.2f}), GAN-train {gan_train:.2f}")
+
+    records = records[:repeats]
+    keys = ("fid", "fid_real", "gan_test", "gan_train", "real_accuracy")
     result = {
-        "average": {key: _mean_std(v) for key, v in runs.items()},
-        "per_style": {name: {key: _mean_std(v) for key, v in d.items()} for name, d in per_style.items()},
+        "average": {key: _mean_std([rec[key] for rec in records]) for key in keys},
+        "per_style": {style_names[s]: {key: _mean_std([rec["per_style"][style_names[s]][key] for rec in records])
+                                       for key in keys} for s in styles},
+        "per_repeat": records,
         "repeats": repeats,
         "epochs": epochs,
         "split_windows": {"train": int(len(train)), "a": int(len(part_a)), "b": int(len(part_b))},

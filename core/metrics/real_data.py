@@ -1,0 +1,94 @@
+"""Real reference data for the evaluation: 64-frame windows of 2D BODY_25 poses in body
+units (what the generator speaks), the same windows in 3D (Z up, metres) where the
+source is motion capture, style ids and clip groups (for splits that keep a clip's
+overlapping windows together).
+
+Sources: a windows .npz (keys windows, styles, style_names, fps; optional groups,
+joints3d), or a folder of CMU ASF/AMC dance trials, seen by an orthographic front
+camera (core.lifting.project). Parsed folders are cached under runs/."""
+
+import hashlib
+import os
+
+import numpy as np
+
+from ..errors import DanceError
+from ..paths import ROOT
+from .normalise import windows as cut_windows
+
+WINDOW = 64
+CACHE_DIR = os.path.join(ROOT, "runs", "metrics_cache")
+
+
+def load_windows_npz(path):
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError, EOFError) as exc:
+        raise DanceError(f"{path} is not a readable .npz file ({exc})") from None
+    missing = [k for k in ("windows", "styles", "style_names", "fps") if k not in arrays]
+    if missing:
+        raise DanceError(f"{path} lacks {', '.join(missing)}: a real-windows file needs windows (M, 64, 25, 2), "
+                         "styles (M,), style_names and fps")
+    w = arrays["windows"]
+    if w.ndim != 4 or w.shape[2:] != (25, 2) or len(arrays["styles"]) != len(w):
+        raise DanceError(f"{path}: windows must be (M, frames, 25, 2) with one style id each, got {w.shape}")
+    return {
+        "windows": w.astype(np.float64), "styles": arrays["styles"].astype(np.int64),
+        "style_names": [str(s) for s in arrays["style_names"]], "fps": float(arrays["fps"]),
+        "groups": arrays.get("groups"), "joints3d": arrays.get("joints3d"), "source": os.path.abspath(path),
+    }
+
+
+def _cache_path(folder, fps, stride):
+    names = sorted(n for n in os.listdir(folder) if n.lower().endswith((".amc", ".asf")))
+    stamp = "|".join(f"{n}:{os.path.getsize(os.path.join(folder, n))}" for n in names)
+    digest = hashlib.sha1(f"{os.path.abspath(folder)}|{fps}|{stride}|{stamp}".encode()).hexdigest()[:12]
+    return os.path.join(CACHE_DIR, f"real_cmu_{digest}.npz")
+
+
+def load_mocap_folder(folder, fps, stride=32, progress=print):
+    from ..data import asf_amc, body25, cmu
+    from ..data.resample import resample
+    from ..lifting import project
+
+    cache = _cache_path(folder, fps, stride)
+    if os.path.isfile(cache):
+        out = load_windows_npz(cache)
+        out["source"] = os.path.abspath(folder)
+        return out
+    trials, _ = cmu.find_trials(folder)
+    if not trials:
+        raise DanceError(f"{folder} holds no known CMU dance trials (.amc with its subject's .asf)")
+    style_names = sorted({t[1] for t in trials})
+    parts = {"windows": [], "joints3d": [], "styles": [], "groups": []}
+    for k, (trial, style, capture_fps, asf, amc) in enumerate(trials):
+        progress(f"real data: {trial} ({style}) {k + 1}/{len(trials)}")
+        joints = resample(body25.to_body25(asf_amc.load_asf_amc(asf, amc, capture_fps)), capture_fps, fps)
+        flat = project(joints)
+        w2 = cut_windows(flat, WINDOW, stride)
+        starts = range(0, len(joints) - WINDOW + 1, stride)
+        w3 = np.stack([joints[s:s + WINDOW] for s in starts]) if len(w2) else np.zeros((0, WINDOW, 25, 3))
+        parts["windows"].append(w2)
+        parts["joints3d"].append(w3)
+        parts["styles"].append(np.full(len(w2), style_names.index(style)))
+        parts["groups"].append(np.array([cmu.split_group(trial)] * len(w2), dtype="U32"))
+    out = {key: np.concatenate(v) for key, v in parts.items()}
+    os.makedirs(CACHE_DIR, exist_ok=True)
+    tmp = cache + ".tmp.npz"
+    np.savez(tmp, style_names=np.array(style_names), fps=np.float64(fps), **out)
+    os.replace(tmp, cache)
+    out.update(style_names=style_names, fps=float(fps), source=os.path.abspath(folder))
+    return out
+
+
+def load_real(path, fps, stride=32, progress=print):
+    if os.path.isdir(path):
+        return load_mocap_folder(path, fps, stride, progress)
+    if os.path.isfile(path) and path.endswith(".npz"):
+        real = load_windows_npz(path)
+        if abs(real["fps"] - fps) > 1e-6:
+            raise DanceError(f"{path} holds windows at {real['fps']:g} fps but the evaluation runs at {fps:g} fps: "
+                             f"pass --fps {real['fps']:g}")
+        return real
+    raise DanceError(f"--real {path}: give a folder of CMU .asf/.amc dance trials or a windows .npz file")

@@ -1,0 +1,47 @@
+"""Writing a solved pose sequence into a new action, fast: whole F-curves through
+keyframe_points.add + foreach_set instead of one keyframe_insert per key."""
+
+import bpy
+import numpy as np
+
+from . import compat
+
+
+def _write_curve(fcurve, frames, values):
+    points = fcurve.keyframe_points
+    points.add(len(frames))
+    co = np.empty(2 * len(frames), dtype=np.float32)
+    co[0::2], co[1::2] = frames, values
+    points.foreach_set("co", co)
+    points.foreach_set("interpolation", np.full(len(frames), _LINEAR, dtype=np.int32))
+    fcurve.update()
+
+
+# Keys sit on every frame, so linear interpolation is exact there and cheap to evaluate.
+_LINEAR = bpy.types.Keyframe.bl_rna.properties["interpolation"].enum_items["LINEAR"].value
+
+
+def write_action(obj, rig, pose, frame_start, name):
+    """A NEW action on `obj` with the pose keyed from `frame_start`; the object's
+    previous action (if any) gets a fake user so it is never lost."""
+    anim = obj.animation_data_create()
+    previous = anim.action
+    if previous is not None:
+        previous.use_fake_user = True
+    action = bpy.data.actions.new(name)
+    anim.action = action
+    n = pose.rotations.shape[0]
+    frames = frame_start + np.arange(n, dtype=np.float64)
+    for i in pose.keyed:
+        bone_name = rig.names[i]
+        pose_bone = obj.pose.bones[bone_name]
+        pose_bone.rotation_mode = "QUATERNION"
+        path = f'pose.bones["{bpy.utils.escape_identifier(bone_name)}"]'
+        for c in range(4):
+            fcurve = compat.ensure_fcurve(action, obj, f"{path}.rotation_quaternion", c, bone_name)
+            _write_curve(fcurve, frames, pose.rotations[:, i, c])
+        if i == pose.hips:
+            for c in range(3):
+                fcurve = compat.ensure_fcurve(action, obj, f"{path}.location", c, bone_name)
+                _write_curve(fcurve, frames, pose.hips_location[:, c])
+    return action

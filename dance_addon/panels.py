@@ -1,0 +1,55 @@
+"""View3D > Sidebar > Dance."""
+
+import bpy
+
+from . import compat
+
+
+class DANCE_PT_main(bpy.types.Panel):
+    bl_idname = "DANCE_PT_main"
+    bl_label = "Music to Dance"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Dance"
+
+    def draw(self, context):
+        layout = self.layout
+        settings = context.scene.dance
+        scene = compat.sequencer_scene(context)
+
+        box = layout.box()
+        box.label(text="Music", icon="SOUND")
+        row = box.row(align=True)
+        row.prop(settings, "music_file", text="")
+        op = row.operator("dance.load_music", text="", icon="IMPORT")
+        op.filepath = settings.music_file
+        if scene.sequence_editor is not None:
+            box.prop_search(settings, "music_strip", scene.sequence_editor,
+                            "strips" if hasattr(scene.sequence_editor, "strips") else "sequences",
+                            text="Strip", icon="SOUND")
+
+        col = layout.column()
+        col.prop(settings, "style")
+        col.prop(settings, "seed")
+        col.prop(settings, "target")
+        obj = context.active_object
+        if settings.target == "ACTIVE" and (obj is None or obj.type != "ARMATURE"):
+            col.label(text="Select an armature", icon="INFO")
+
+        col = layout.column(align=True)
+        col.operator("dance.add_avatar", icon="ARMATURE_DATA")
+        op = col.operator("dance.generate", icon="PLAY")
+        op.seed, op.style, op.target, op.strip = settings.seed, settings.style, settings.target, settings.music_strip
+
+
+CLASSES = (DANCE_PT_main,)
+
+
+def register():
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+
+
+def unregister():
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,109 @@
+"""`python -m core evaluate` end to end on a small constructed data set: real windows
+with 3D truth, generated dances in SONG__STYLE_seedN.npz files, and a click-track song."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+import soundfile
+
+from core.cli import main
+from core.metrics.lifting_error import project_to_body_units
+
+FPS = 24.0
+STANDING = np.array([
+    (0.0, -0.08, 1.60), (0.0, 0.0, 1.45), (-0.18, 0.0, 1.42), (-0.20, 0.0, 1.15), (-0.22, 0.0, 0.90),
+    (0.18, 0.0, 1.42), (0.20, 0.0, 1.15), (0.22, 0.0, 0.90), (0.0, 0.0, 0.95), (-0.10, 0.0, 0.95),
+    (-0.10, 0.0, 0.50), (-0.10, 0.0, 0.08), (0.10, 0.0, 0.95), (0.10, 0.0, 0.50), (0.10, 0.0, 0.08),
+    (-0.03, -0.07, 1.64), (0.03, -0.07, 1.64), (-0.07, 0.0, 1.62), (0.07, 0.0, 1.62), (0.12, -0.15, 0.0),
+    (0.16, -0.13, 0.0), (0.10, 0.03, 0.0), (-0.12, -0.15, 0.0), (-0.16, -0.13, 0.0), (-0.10, 0.03, 0.0),
+])
+NAMES = ["wave", "sway"]
+
+
+def motion(style, frames, rng):
+    """3D: arms waving forward and up at 1 Hz, or the whole body swaying sideways."""
+    t = np.arange(frames) / FPS
+    phase = rng.uniform(0, 2 * np.pi)
+    j = np.repeat(STANDING[None], frames, axis=0).copy()
+    if style == 0:
+        for hand in ((3, 4), (6, 7)):
+            j[:, hand, 1] -= 0.3 * (1 + np.sin(2 * np.pi * t + phase))[:, None]
+            j[:, hand, 2] += 0.25 * (1 + np.sin(2 * np.pi * t + phase))[:, None]
+    else:
+        j[:, :19, 0] += 0.15 * np.sin(np.pi * t + phase)[:, None]
+    return j + rng.normal(scale=0.004, size=j.shape)
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory):
+    root = tmp_path_factory.mktemp("evaluate")
+    rng = np.random.default_rng(0)
+    w2, w3, styles, groups = [], [], [], []
+    for clip in range(16):
+        style = clip % 2
+        j = motion(style, 128, rng)
+        for start in (0, 32, 64):
+            w3.append(j[start:start + 64])
+            w2.append(project_to_body_units(j[start:start + 64]))
+            styles.append(style)
+            groups.append(clip)
+    real = root / "real.npz"
+    np.savez(real, windows=np.array(w2), joints3d=np.array(w3), styles=np.array(styles),
+             style_names=np.array(NAMES), fps=np.float64(FPS), groups=np.array(groups))
+    gen = root / "generated"
+    gen.mkdir()
+    for style, name in enumerate(NAMES):
+        for seed in range(2):
+            poses = project_to_body_units(motion(style, int(12 * FPS), np.random.default_rng(10 + seed)))
+            np.savez(gen / f"song__{name}_seed{seed}.npz", poses=poses.astype(np.float32), fps=np.float64(FPS),
+                     styles=np.full(len(poses), style), style_names=np.array(NAMES), seed=np.int64(seed),
+                     duration=np.float64(12.0))
+    music = root / "music"
+    music.mkdir()
+    rate = 16000
+    song = np.zeros(rate * 12, dtype=np.float32)
+    click = (np.hanning(200) * np.sin(np.arange(200) * 0.8)).astype(np.float32)
+    for t in np.arange(0.25, 11.8, 0.5):
+        song[int(t * rate):int(t * rate) + 200] += click
+    soundfile.write(music / "song.wav", song, rate)
+    return root
+
+
+def test_evaluate_writes_report_json_and_plots(setup, capsys):
+    out = setup / "report"
+    code = main(["evaluate", "--real", str(setup / "real.npz"), "--generated", str(setup / "generated"),
+                 "--music", str(setup / "music"), "--out", str(out), "--repeats", "2", "--epochs", "3"])
+    assert code == 0, capsys.readouterr().err
+    with open(out / "metrics.json") as f:
+        metrics = json.load(f)
+    learned = metrics["learned"]["average"]
+    assert learned["fid"]["n"] == 2 and learned["fid"]["mean"] >= 0
+    assert 0.0 <= learned["gan_test"]["mean"] <= 1.0
+    assert set(metrics["kinetic_fid"]) == {"all", "wave", "sway"}
+    assert metrics["multimodality"]["kinetic"]["groups"] > 0
+    assert metrics["lifting_error"]["all"]["mpjpe_m"] > 0
+    assert 0.0 <= metrics["motion"]["generated"]["foot_skating_2d"]["ratio"] <= 1.0
+    beats = metrics["beat_alignment"]
+    assert beats["dances"] == 4, beats
+    assert 0.0 <= beats["chance_music_average"] <= 1.0
+    report = (out / "report.md").read_text()
+    assert "| average |" in report and "Kinetic FID" in report
+    for png in ("speed_histograms.png", "pose_histograms.png", "contact_sheet.png"):
+        with open(out / png, "rb") as f:
+            assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+        assert f"]({png})" in report
+
+
+def test_evaluate_reports_bad_inputs(setup, capsys):
+    empty = setup / "empty"
+    empty.mkdir(exist_ok=True)
+    code = main(["evaluate", "--real", str(setup / "real.npz"), "--generated", str(empty), "--no-learned",
+                 "--out", str(setup / "r2")])
+    assert code == 2
+    assert "holds no .npz dances" in capsys.readouterr().err
+    code = main(["evaluate", "--real", str(setup / "real.npz"), "--generated", str(setup / "generated"),
+                 "--fps", "30", "--out", str(setup / "r3")])
+    assert code == 2
+    assert "--fps 24" in capsys.readouterr().err
