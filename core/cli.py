@@ -11,6 +11,7 @@ from .errors import DanceError
 COMMANDS = {
     "generate": ".cmd_generate",
     "train": ".cmd_train",
+    "data": ".data.cmd_data",
     "classify": ".cmd_classify",
     "export": ".cmd_export",
     "evaluate": ".cmd_evaluate",

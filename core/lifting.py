@@ -282,9 +282,28 @@ def _solve_core(dirs, lengths, w_prior, w_smooth, cues):
     return signs, forward[np.arange(n), path]
 
 
-def _limb_groups():
+# Weights of the limb priors (costs per unit of violation); tuned on CMU trials with
+# scripts/eval_lifting.py.
+
+PRIOR_WEIGHTS = {
+    "knee_back": 4.0,  # a knee bending backward
+    "thigh_back": 0.5,  # a thigh swung more than ~17 degrees behind the body
+    "elbow_forward": 1.0,  # an elbow pointing forward (elbows bend back / out)
+    "hand_behind": 0.5,  # a hand behind the shoulder (hands mostly work in front)
+    "upper_arm_back": 0.15,  # an upper arm pointing backward at all (relaxed arms hang slightly back)
+    "upper_arm_far_back": 1.0,  # ... beyond ~45 degrees back
+    "forearm_back": 2.0,  # a forearm pointing backward: rare in CMU dance (< 10 % of frames)
+    "elbow_flexion": 0.6,  # reward: a hanging upper arm's forearm swings forward relative to it
+}
+
+
+HANGING = 0.8  # an upper arm "hangs" when its downward component exceeds this
+
+
+def _limb_groups(weights=None):
     """(bones, prior function) for every group solved after the core. Each prior gets
     the group's directions (N, S, k, 3), the bone lengths, and forward (N, 1, 3)."""
+    w = dict(PRIOR_WEIGHTS, **(weights or {}))
     groups = []
 
     def limb(upper, lower, kind):
@@ -297,13 +316,14 @@ def _limb_groups():
             end_u = end / np.maximum(np.linalg.norm(end, axis=-1, keepdims=True), 1e-9)
             bend = mid - (mid * end_u).sum(-1, keepdims=True) * end_u
             bend_f = (bend * fwd).sum(-1) / la
-            if kind == "leg":  # knees bend forward; thighs rarely swing far back
-                return 2.0 * _relu(-bend_f) + 0.5 * _relu(-(g[:, :, 0] * fwd).sum(-1) - 0.3)
-            # elbows point back / out rather than forward; hands work in front of the body;
-            # upper arms reach forward more often than back, and rarely beyond 45 degrees back
+            if kind == "leg":
+                return w["knee_back"] * _relu(-bend_f) + w["thigh_back"] * _relu(-(g[:, :, 0] * fwd).sum(-1) - 0.3)
             upper_back = -(g[:, :, 0] * fwd).sum(-1)
-            return (1.0 * _relu(bend_f) + 0.5 * _relu(-(end * fwd).sum(-1) / (la + lb))
-                    + 0.3 * _relu(upper_back) + 1.0 * _relu(upper_back - 0.7))
+            # with the upper arm hanging, a flexed elbow brings the forearm forward
+            flexion = ((g[:, :, 1] - g[:, :, 0]) * fwd).sum(-1) * _relu(-g[:, :, 0, 2] - HANGING) / (1 - HANGING)
+            return (w["elbow_forward"] * _relu(bend_f) + w["hand_behind"] * _relu(-(end * fwd).sum(-1) / (la + lb))
+                    + w["upper_arm_back"] * _relu(upper_back) + w["upper_arm_far_back"] * _relu(upper_back - 0.7)
+                    + w["forearm_back"] * _relu(-(g[:, :, 1] * fwd).sum(-1)) - w["elbow_flexion"] * flexion)
         return bones, prior
 
     def facing(pairs_signs):

@@ -153,6 +153,8 @@ def plan(per_class, heldout_per_class, seed, clip_seconds, pieces=None):
         counts = [("train", train_pool, per_class), ("heldout_group", held_pool, heldout_per_class),
                   ("heldout_soundfont", train_pool, heldout_per_class)]
         for split, source_pool, count in counts:
+            if not source_pool:
+                continue
             for i in range(count):
                 group, bpm_range, family = source_pool[int(rng.integers(len(source_pool)))]
                 sf = HELDOUT_SOUNDFONT if split == "heldout_soundfont" else TRAIN_SOUNDFONTS[i % len(TRAIN_SOUNDFONTS)]
@@ -172,10 +174,16 @@ def plan(per_class, heldout_per_class, seed, clip_seconds, pieces=None):
                 else:
                     recipe["bpm"] = float(rng.uniform(*bpm_range))
                     recipe["progression"] = int(rng.integers(len(PROGRESSIONS)))
+                    # latin and pop share instrumentation (kit, comping, hand percussion
+                    # at random) so that the rhythm and tempo, not the timbre of the
+                    # groove library, tell them apart, as on real records
+                    recipe["comp"] = bool(rng.random() < 0.6)
                     if style == "salsa":
-                        recipe["kit"] = bool(rng.random() < 0.65)
-                        recipe["cowbell"] = bool(rng.random() < 0.5)
-                        recipe["guiro"] = bool(rng.random() < 0.5)
+                        recipe["kit"] = bool(rng.random() < 0.9)
+                        recipe["cowbell"] = bool(rng.random() < 0.6)
+                        recipe["guiro"] = bool(rng.random() < 0.6)
+                    else:
+                        recipe["handperc"] = bool(rng.random() < 0.3)
                 recipes.append(recipe)
     return recipes
 
@@ -198,18 +206,29 @@ def mma_source(recipe):
         lines += ["Begin Aria-Vox", f"  Voice {VOCAL_VOICES[int(rng.integers(len(VOCAL_VOICES)))]}",
                   "  Sequence { " + phrases[int(rng.integers(len(phrases)))] + " }",
                   f"  Octave {int(rng.integers(5, 7))}", "  Volume f", "End"]
+    if recipe.get("comp"):
+        voice = ["EPiano", "RhodesPiano", "CleanGuitar", "Piano1", "Organ2", "BrassSection"][int(rng.integers(6))]
+        rhythm = ["1 8 80; 2.5 8 75; 4 8 75", "1.5 8 75; 2.5 8 75; 3.5 8 75; 4.5 8 75", "1 4 80; 3 4 80"][int(rng.integers(3))]
+        lines += ["Begin Chord-Comp", f"  Voice {voice}", f"  Sequence {{ {rhythm} }}", "  Octave 5", "  Volume mp", "End"]
     if recipe.get("kit"):
-        kit = int(rng.integers(3))
-        kick = ["1 0 100; 3 0 90", "1 0 100; 2.5 0 70; 3 0 90", "1 0 100; 2 0 80; 3 0 100; 4 0 80"][kit]
+        # drum-kit parts of the dance's own rhythm, as ballroom records play them
+        kick, snare, hat = {
+            "chacha": ("1 0 100; 3 0 90", "4 0 80; 4.5 0 80", "1 0 70; 2 0 60; 3 0 70; 4 0 60"),
+            "rumba": ("1 0 100; 2.5 0 70; 3 0 90", "4 0 85", "1 0 60; 1.5 0 45; 2 0 60; 2.5 0 45; 3 0 60; 3.5 0 45; 4 0 60; 4.5 0 45"),
+            "salsa": ("2.5 0 80; 4 0 90", "2 0 70; 4 0 80", "1 0 70; 2 0 60; 3 0 70; 4 0 60"),
+        }[recipe["family"]]
         lines += ["Begin Drum-KitKick", "  Tone KickDrum1", f"  Sequence {{ {kick} }}", "End",
                   "Begin Drum-KitSnare", f"  Tone {['SnareDrum1', 'SideKick', 'HandClap'][int(rng.integers(3))]}",
-                  "  Sequence { 2 0 90; 4 0 90 }", "End",
-                  "Begin Drum-KitHat", "  Tone ClosedHiHat",
-                  "  Sequence { 1 0 70; 1.5 0 50; 2 0 70; 2.5 0 50; 3 0 70; 3.5 0 50; 4 0 70; 4.5 0 50 }", "End"]
+                  f"  Sequence {{ {snare} }}", "End",
+                  "Begin Drum-KitHat", f"  Tone {['ClosedHiHat', 'Shaker', 'RideCymbal1'][int(rng.integers(3))]}",
+                  f"  Sequence {{ {hat} }}", "End"]
     if recipe.get("cowbell"):
         lines += ["Begin Drum-XBell", "  Tone CowBell", "  Sequence { 1 0 80; 2 0 65; 3 0 80; 4 0 65 }", "End"]
     if recipe.get("guiro"):
         lines += ["Begin Drum-XGuiro", "  Tone LongGuiro", "  Sequence { 1 0 70; 2 0 60; 3 0 70; 4 0 60 }", "End"]
+    if recipe.get("handperc"):  # pop records use hand percussion too
+        tone = ["Tambourine", "Shaker", "LowConga", "CowBell"][int(rng.integers(4))]
+        lines += ["Begin Drum-XPerc", f"  Tone {tone}", "  Sequence { 1.5 0 60; 2.5 0 60; 3.5 0 60; 4.5 0 60 }", "End"]
     for bar in range(bars):
         lines.append(f"{bar + 1} {prog[bar % len(prog)]}")
     return "\n".join(lines) + "\n"

@@ -1,14 +1,20 @@
-"""Every Blender 4.5 vs 5.0 API difference the add-on touches, in one place.
+"""Every Blender 4.5 vs 5.0 API difference the add-on touches, in one place
+(blender_version_min is 4.5, so nothing older is handled).
 
-- Sequencer: `SequenceEditor.strips` / `strips_all` (4.4+) replace `sequences`
-  (removed in 5.0); `context.sequencer_scene` (5.0) may be None.
-- Actions are slotted (4.4+); `Action.fcurves` is gone in 5.0: F-curves live in the
-  channelbag of the slot the object uses.
+- Sequencer: 4.5 has `SequenceEditor.strips` / `strips_all` and still the deprecated
+  `sequences`; 5.0 removed `sequences`. `context.sequencer_scene` exists only in 5.0
+  (and may be None there).
+- Actions are slotted in both. `Action.fcurves` is a legacy accessor in 4.5 and gone in
+  5.0: F-curves live in the channelbag of the slot the object uses.
+  `Action.fcurve_ensure_for_datablock` takes `group_name` only in 5.0; in 4.5 the curve
+  is put into the channelbag's group afterwards.
 """
 
 import bpy
+from bpy_extras import anim_utils
 
 VERSION = bpy.app.version
+_ENSURE_TAKES_GROUP = "group_name" in bpy.types.Action.bl_rna.functions["fcurve_ensure_for_datablock"].parameters
 
 
 def sequencer_scene(context):
@@ -18,12 +24,15 @@ def sequencer_scene(context):
 
 def strips(editor):
     """Top-level strips of a sequence editor."""
-    return editor.strips if hasattr(editor, "strips") else editor.sequences
+    return editor.strips
 
 
 def all_strips(editor):
     """Strips including those inside meta strips."""
-    return editor.strips_all if hasattr(editor, "strips_all") else editor.sequences_all
+    return editor.strips_all
+
+
+STRIPS_PROPERTY = "strips"  # for UILayout.prop_search over a sequence editor
 
 
 def new_sound_strip(scene, name, filepath, channel, frame_start):
@@ -38,25 +47,27 @@ def sound_strips(scene):
     return [s for s in all_strips(editor) if s.type == "SOUND"]
 
 
-def ensure_fcurve(action, obj, data_path, index, group):
-    """An F-curve of `action` for `obj`, in the slot the object uses."""
-    if hasattr(action, "fcurve_ensure_for_datablock"):  # 4.4+
-        return action.fcurve_ensure_for_datablock(obj, data_path, index=index, group_name=group)
-    fcurve = action.fcurves.find(data_path, index=index)
-    return fcurve or action.fcurves.new(data_path, index=index, action_group=group)
-
-
-def action_fcurves(action, obj):
-    """The F-curves of `action` that animate `obj`."""
-    if not hasattr(action, "slots"):
-        return list(action.fcurves)
-    from bpy_extras import anim_utils
-
+def _channelbag(action, obj):
     anim = obj.animation_data
     slot = anim.action_slot if anim is not None and anim.action == action else None
     if slot is None and len(action.slots):
         slot = action.slots[0]
-    if slot is None:
-        return []
-    bag = anim_utils.action_get_channelbag_for_slot(action, slot)
+    return anim_utils.action_get_channelbag_for_slot(action, slot) if slot is not None else None
+
+
+def ensure_fcurve(action, obj, data_path, index, group):
+    """An F-curve of `action` for `obj`, in the slot the object uses, in channel group
+    `group` (the bone's name, so the Dope Sheet groups channels per bone)."""
+    if _ENSURE_TAKES_GROUP:  # 5.0
+        return action.fcurve_ensure_for_datablock(obj, data_path, index=index, group_name=group)
+    fcurve = action.fcurve_ensure_for_datablock(obj, data_path, index=index)  # 4.5
+    if fcurve.group is None or fcurve.group.name != group:
+        bag = _channelbag(action, obj)
+        fcurve.group = bag.groups.get(group) or bag.groups.new(group)
+    return fcurve
+
+
+def action_fcurves(action, obj):
+    """The F-curves of `action` that animate `obj`."""
+    bag = _channelbag(action, obj)
     return list(bag.fcurves) if bag is not None else []

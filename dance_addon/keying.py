@@ -23,13 +23,27 @@ _LINEAR = bpy.types.Keyframe.bl_rna.properties["interpolation"].enum_items["LINE
 
 def write_action(obj, rig, pose, frame_start, name):
     """A NEW action on `obj` with the pose keyed from `frame_start`; the object's
-    previous action (if any) gets a fake user so it is never lost."""
+    previous action (if any) gets a fake user so it is never lost. If writing fails,
+    the new action is removed and the previous one is assigned again."""
     anim = obj.animation_data_create()
     previous = anim.action
+    had_fake_user = previous is not None and previous.use_fake_user
     if previous is not None:
         previous.use_fake_user = True
     action = bpy.data.actions.new(name)
-    anim.action = action
+    try:
+        anim.action = action
+        _write_keys(action, obj, rig, pose, frame_start)
+    except BaseException:
+        anim.action = previous
+        bpy.data.actions.remove(action)
+        if previous is not None:
+            previous.use_fake_user = had_fake_user
+        raise
+    return action
+
+
+def _write_keys(action, obj, rig, pose, frame_start):
     n = pose.rotations.shape[0]
     frames = frame_start + np.arange(n, dtype=np.float64)
     for i in pose.keyed:
@@ -44,4 +58,3 @@ def write_action(obj, rig, pose, frame_start, name):
             for c in range(3):
                 fcurve = compat.ensure_fcurve(action, obj, f"{path}.location", c, bone_name)
                 _write_curve(fcurve, frames, pose.hips_location[:, c])
-    return action

@@ -1,6 +1,7 @@
 """dance.load_music, dance.add_avatar and dance.generate."""
 
 import os
+import traceback
 
 import bpy
 from bpy.props import EnumProperty, IntProperty, StringProperty
@@ -8,6 +9,7 @@ from bpy.props import EnumProperty, IntProperty, StringProperty
 from ..core.audio import decode_audio
 from ..core.errors import DanceError
 from . import avatar, compat, pipeline
+from .progress import ModalJob
 from .properties import preferences
 
 
@@ -58,8 +60,7 @@ class DANCE_OT_add_avatar(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
-        if context.mode != "OBJECT":
-            bpy.ops.object.mode_set(mode="OBJECT")
+        _object_mode(context)
         rig = avatar.build_avatar(context)
         self.report({"INFO"}, f"Added {rig.name}")
         return {"FINISHED"}
@@ -85,7 +86,7 @@ class DANCE_OT_generate(bpy.types.Operator):
         description="Which armature the dance is keyed on")
 
     _timer = None
-    _job = None
+    _runner = None
 
     def _request(self, context):
         prefs = preferences(context)
@@ -100,8 +101,7 @@ class DANCE_OT_generate(bpy.types.Operator):
                               f"({result.frames} frames, {result.bone_map})")
 
     def execute(self, context):
-        if context.mode != "OBJECT":
-            bpy.ops.object.mode_set(mode="OBJECT")
+        _object_mode(context)
         try:
             result = pipeline.run_job(context, self._request(context))
         except DanceError as exc:
@@ -110,50 +110,68 @@ class DANCE_OT_generate(bpy.types.Operator):
         self._done(result)
         return {"FINISHED"}
 
-    # In the UI the job runs one stage per timer tick: Blender keeps drawing, the status
-    # bar shows progress, Esc cancels. Headless, invoke() is execute().
+    # In the UI the same Job runs one stage per timer tick (progress.ModalJob): Blender
+    # keeps drawing, the status bar shows progress, Esc cancels. Headless (no window,
+    # timers never fire) invoke() is execute().
     def invoke(self, context, event):
         if bpy.app.background or context.window is None:
             return self.execute(context)
-        if context.mode != "OBJECT":
-            bpy.ops.object.mode_set(mode="OBJECT")
-        self._result = pipeline.Result()
-        self._job = pipeline.dance_job(context, self._request(context), self._result)
-        self._step = 0
-        wm = context.window_manager
-        wm.progress_begin(0, len(pipeline.STAGES))
-        self._timer = wm.event_timer_add(0.05, window=context.window)
-        wm.modal_handler_add(self)
+        _object_mode(context)
+        self._runner = ModalJob(pipeline.Job(self._request(context)), context.window_manager, context.workspace)
+        self._runner.begin()
+        self._timer = context.window_manager.event_timer_add(0.02, window=context.window)
+        context.window_manager.modal_handler_add(self)
         return {"RUNNING_MODAL"}
-
-    def _finish(self, context):
-        wm = context.window_manager
-        wm.event_timer_remove(self._timer)
-        wm.progress_end()
-        context.workspace.status_text_set(None)
 
     def modal(self, context, event):
-        if event.type == "ESC":
-            self._job.close()  # runs the job's cleanup; nothing was keyed
-            self._finish(context)
-            self.report({"WARNING"}, "Dance generation cancelled")
+        if event.type == "ESC" and event.value == "PRESS":
+            self._stop(context, cancel=True)
+            self.report({"WARNING"}, "Dance generation cancelled: nothing was changed")
             return {"CANCELLED"}
         if event.type != "TIMER":
-            return {"PASS_THROUGH"}
+            # looking around is fine; editing the scene under a running job is not
+            return {"PASS_THROUGH"} if event.type in _NAVIGATION else {"RUNNING_MODAL"}
         try:
-            stage = next(self._job)
-        except StopIteration:
-            self._finish(context)
-            self._done(self._result)
-            return {"FINISHED"}
+            finished = self._runner.tick(context)
         except DanceError as exc:
-            self._finish(context)
+            self._stop(context)
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
-        self._step += 1
-        context.window_manager.progress_update(self._step)
-        context.workspace.status_text_set(f"Music to Dance: {stage} ({self._step}/{len(pipeline.STAGES)}), Esc to cancel")
-        return {"RUNNING_MODAL"}
+        except Exception as exc:  # a bug: still leave Blender clean, then show it
+            self._stop(context)
+            traceback.print_exc()
+            self.report({"ERROR"}, f"Generate failed: {type(exc).__name__}: {exc}")
+            return {"CANCELLED"}
+        if not finished:
+            return {"RUNNING_MODAL"}
+        self._stop(context)
+        self._done(self._runner.job.result)
+        return {"FINISHED"}  # the one undo step of the whole job
+
+    def cancel(self, context):  # Blender ends the modal (new file loaded, window closed)
+        self._stop(context, cancel=True)
+
+    def _stop(self, context, cancel=False):
+        if self._timer is not None:
+            context.window_manager.event_timer_remove(self._timer)
+            self._timer = None
+        if self._runner is None:
+            return
+        if cancel:
+            self._runner.cancel()
+        else:
+            self._runner.end()
+
+
+# events passed on to Blender while Generate runs in the UI: view navigation only
+_NAVIGATION = {"MOUSEMOVE", "INBETWEEN_MOUSEMOVE", "MIDDLEMOUSE", "WHEELUPMOUSE", "WHEELDOWNMOUSE",
+               "WHEELINMOUSE", "WHEELOUTMOUSE", "TRACKPADPAN", "TRACKPADZOOM", "MOUSEROTATE",
+               "NDOF_MOTION", "WINDOW_DEACTIVATE"}
+
+
+def _object_mode(context):
+    if context.mode != "OBJECT":
+        bpy.ops.object.mode_set(mode="OBJECT")
 
 
 CLASSES = (DANCE_OT_load_music, DANCE_OT_add_avatar, DANCE_OT_generate)

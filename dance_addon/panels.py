@@ -24,8 +24,7 @@ class DANCE_PT_main(bpy.types.Panel):
         op = row.operator("dance.load_music", text="", icon="IMPORT")
         op.filepath = settings.music_file
         if scene.sequence_editor is not None:
-            box.prop_search(settings, "music_strip", scene.sequence_editor,
-                            "strips" if hasattr(scene.sequence_editor, "strips") else "sequences",
+            box.prop_search(settings, "music_strip", scene.sequence_editor, compat.STRIPS_PROPERTY,
                             text="Strip", icon="SOUND")
 
         col = layout.column()

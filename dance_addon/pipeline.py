@@ -1,9 +1,10 @@
-"""The Generate job, as a Python generator of named stages so the same code runs in
-one go (execute) or one stage per timer tick (modal, with progress and Esc).
+"""The Generate job as a fixed list of named stages (STAGES), run by the same `Job`
+object in one go (`run_job`, used by execute() and scripts) or one stage per timer tick
+(the modal UI path in progress.py). Both paths call exactly the same stage functions.
 
-Nothing in the scene changes before the last stage, except that the built-in avatar
-is created at the start when it is the target (and removed again if the job fails or
-is cancelled)."""
+Nothing in the scene changes before the last stage, except that the built-in avatar is
+created in "prepare" when it is the target; `Job.cancel()` (failure, Esc) removes it
+again, so a job that does not finish leaves the file as it was."""
 
 import os
 import time
@@ -24,7 +25,6 @@ from . import avatar, compat, keying
 from .rig import describe_armature
 
 ANALYSIS_RATE = 16000
-STAGES = ("prepare", "decode", "load", "classify", "generate", "lift", "retarget", "key")
 
 _runtime_cache = {}
 
@@ -47,7 +47,7 @@ class Result:
     bone_map: str = ""
     segments: list = field(default_factory=list)
     frames: int = 0
-    timings: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)  # stage name -> seconds
 
 
 def load_runtime(path):
@@ -98,74 +98,130 @@ def _style_markers(scene, frame_start, fps, style_names):
             for m in scene.timeline_markers if m.name.strip().lower() in by_lower]
 
 
-def dance_job(context, request, result):
-    """Yields each stage's name before running it; fills `result`."""
-    created = None
+def _still_there(obj):
+    """The armature, unless it was deleted while the job ran (the UI path lets Blender
+    run between stages)."""
     try:
-        t = time.perf_counter()
-        yield "prepare"
-        scene = context.scene
-        strip = find_music(compat.sequencer_scene(context), request.strip)
-        obj, made = _target(context, request)
-        created = obj if made else None
-        rig, result.bone_map = describe_armature(obj, request.bone_map_folder)
-        rest = retarget_math.rig_rest_joints(rig)
-        lengths = retarget_math.rig_lengths(rest)
-        frame_m, origin = retarget_math.canonical_frame(rest)
-        fps = scene_fps(scene)
+        obj.name
+    except ReferenceError:
+        raise DanceError("the target armature was deleted while the dance was being made: run Generate again") from None
+    return obj
 
-        def lap(name):
-            nonlocal t
-            now = time.perf_counter()
-            result.timings[name] = result.timings.get(name, 0.0) + now - t
-            t = now
 
-        lap("prepare")
-        yield "decode"
-        sound_path = bpy.path.abspath(strip.sound.filepath, library=strip.sound.library)
-        samples, rate = decode_audio(sound_path, ANALYSIS_RATE, backend="aud")
-        duration = len(samples) / float(rate)
-        lap("decode")
-        yield "load"
-        runtime = load_runtime(request.generator_path)
-        lap("load")
-        yield "classify"
-        style = request.style.strip()
-        style = "auto" if style.lower() == "auto" else style
-        segments, _ = style_segments(style, samples, rate, runtime, request.classifier_path or None)
-        markers = _style_markers(scene, strip.frame_start, fps, runtime.style_names)
-        segments = markers_to_segments(segments, markers, duration, runtime.style_names)
-        result.segments = segments
-        lap("classify")
-        yield "generate"
-        dance = generate_dance(runtime, duration, request.seed, segments, fps=fps)
-        lap("generate")
-        yield "lift"
-        lifted = lift(dance.poses, lengths, fps)
-        joints = origin + lifted.joints @ frame_m.T
-        lap("lift")
-        yield "retarget"
-        pose = retarget_math.solve_pose(rig, joints, rest)
-        pose = retarget_math.ground_pose(rig, pose, lifted.foot_height, frame_m[:, 2])
-        if not np.isfinite(pose.rotations).all() or not np.isfinite(pose.hips_location).all():
-            raise DanceError("retargeting produced invalid rotations: check the armature's rest pose")
-        lap("retarget")
-        yield "key"
-        song = os.path.splitext(os.path.basename(sound_path))[0] or strip.name
-        action = keying.write_action(obj, rig, pose, strip.frame_start, f"{song} seed {request.seed}")
-        action["music_to_dance"] = {"seed": int(request.seed), "song": song, "bone_map": result.bone_map,
-                                    "styles": ",".join(s.style for s in segments)}
-        lap("key")
-        result.action, result.armature, result.frames = action, obj, len(dance.poses)
-        created = None
-    finally:
-        if created is not None:  # failed or cancelled: leave no half-made avatar behind
-            _remove_avatar(created)
+# ---------------------------------------------------------------- stages
+# Each stage reads what earlier stages left on the job and gets the context of its own
+# call: a context must not be kept from one operator callback to the next.
+
+def _prepare(job, context):
+    request = job.request
+    strip = find_music(compat.sequencer_scene(context), request.strip)
+    job.sound_path = bpy.path.abspath(strip.sound.filepath, library=strip.sound.library)
+    job.frame_start = strip.frame_start
+    job.song = os.path.splitext(os.path.basename(job.sound_path))[0] or strip.name
+    job.fps = scene_fps(context.scene)
+    obj, made = _target(context, request)
+    if made:
+        job.created = obj
+    job.armature = obj
+    job.rig, job.result.bone_map = describe_armature(obj, request.bone_map_folder)
+    job.rest = retarget_math.rig_rest_joints(job.rig)
+    job.lengths = retarget_math.rig_lengths(job.rest)
+    job.frame_m, job.origin = retarget_math.canonical_frame(job.rest)
+
+
+def _decode(job, context):
+    job.samples, job.rate = decode_audio(job.sound_path, ANALYSIS_RATE, backend="aud")
+    job.duration = len(job.samples) / float(job.rate)
+
+
+def _load(job, context):
+    job.runtime = load_runtime(job.request.generator_path)
+
+
+def _classify(job, context):
+    style = job.request.style.strip()
+    style = "auto" if style.lower() == "auto" else style
+    segments, _ = style_segments(style, job.samples, job.rate, job.runtime, job.request.classifier_path or None)
+    markers = _style_markers(context.scene, job.frame_start, job.fps, job.runtime.style_names)
+    job.result.segments = markers_to_segments(segments, markers, job.duration, job.runtime.style_names)
+
+
+def _generate(job, context):
+    job.dance = generate_dance(job.runtime, job.duration, job.request.seed, job.result.segments, fps=job.fps)
+
+
+def _lift(job, context):
+    job.lifted = lift(job.dance.poses, job.lengths, job.fps)
+    job.joints = job.origin + job.lifted.joints @ job.frame_m.T
+
+
+def _retarget(job, context):
+    pose = retarget_math.solve_pose(job.rig, job.joints, job.rest)
+    pose = retarget_math.ground_pose(job.rig, pose, job.lifted.foot_height, job.frame_m[:, 2])
+    if not np.isfinite(pose.rotations).all() or not np.isfinite(pose.hips_location).all():
+        raise DanceError("retargeting produced invalid rotations: check the armature's rest pose")
+    job.pose = pose
+
+
+def _key(job, context):
+    obj = _still_there(job.armature)
+    result, request = job.result, job.request
+    action = keying.write_action(obj, job.rig, job.pose, job.frame_start, f"{job.song} seed {request.seed}")
+    action["music_to_dance"] = {"seed": int(request.seed), "song": job.song, "bone_map": result.bone_map,
+                                "styles": ",".join(s.style for s in result.segments)}
+    result.action, result.armature, result.frames = action, obj, len(job.dance.poses)
+
+
+STAGES = (("prepare", _prepare), ("decode", _decode), ("load", _load), ("classify", _classify),
+          ("generate", _generate), ("lift", _lift), ("retarget", _retarget), ("key", _key))
+STAGE_NAMES = tuple(name for name, _ in STAGES)
+
+
+class Job:
+    """One Generate run: `run_next(context)` runs the next stage; `cancel()` undoes
+    what an unfinished job changed."""
+
+    def __init__(self, request):
+        self.request = request
+        self.result = Result()
+        self.step = 0  # stages done
+        self.created = None  # the avatar this job made, until the job finishes
+
+    @property
+    def done(self):
+        return self.step == len(STAGES)
+
+    @property
+    def stage(self):
+        """Name of the stage that runs next."""
+        return STAGES[self.step][0] if not self.done else "done"
+
+    def run_next(self, context):
+        name, run = STAGES[self.step]
+        start = time.perf_counter()
+        try:
+            run(self, context)
+        except BaseException:
+            self.cancel()
+            raise
+        self.result.timings[name] = time.perf_counter() - start
+        self.step += 1
+        if self.done:
+            self.created = None  # it is part of the result now
+
+    def cancel(self):
+        if self.created is not None and not self.done:
+            _remove_avatar(self.created)
+        self.created = None
 
 
 def _remove_avatar(obj):
-    data = obj.data
-    for child in list(obj.children):
+    try:
+        data = obj.data
+        children = list(obj.children)
+    except ReferenceError:  # already gone
+        return
+    for child in children:
         mesh = child.data if child.type == "MESH" else None
         bpy.data.objects.remove(child)
         if mesh is not None and mesh.users == 0:
@@ -176,7 +232,8 @@ def _remove_avatar(obj):
 
 
 def run_job(context, request):
-    result = Result()
-    for _ in dance_job(context, request, result):
-        pass
-    return result
+    """The whole job at once (execute(), scripts, headless)."""
+    job = Job(request)
+    while not job.done:
+        job.run_next(context)
+    return job.result

@@ -3,6 +3,11 @@ camera, normalise to body units like generated poses, lift, and compare.
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/eval_lifting.py [--data ../shared/data/cmu]
         [--yaws 0,45] [--max-seconds 20] [--fps 30] [--trials 05_01,60_01,...]
+        [--option NAME=VALUE ...] [--quiet]
+
+The default trials are the ones the priors (core.lifting.PRIOR_WEIGHTS) were tuned on;
+check generalisation on others, e.g.
+    --trials 05_02,05_08,05_14,60_02,60_09,61_06,61_10,18_15,90_30,55_25,55_27,90_31
 
 Reports, against a flat (depth 0) baseline: MPJPE (mm) after aligning the mid-hip per
 frame and the scale per clip; the share of limb bones (upper/lower arms and legs) whose
@@ -46,7 +51,7 @@ def flips_per_second(dz, length, fps):
     return flips.sum() / dz.shape[1] / (len(dz) / fps)
 
 
-def evaluate(truth, fps, yaw):
+def evaluate(truth, fps, yaw, options=None):
     centre = truth[:, 8].mean(axis=0)
     camera = cam.Camera(yaw=np.radians(yaw), distance=6.0, target=(centre[0], centre[1], 1.0))
     image = cam.project(truth, camera)
@@ -57,7 +62,7 @@ def evaluate(truth, fps, yaw):
     truth_c = np.stack([truth @ right, truth @ forward, truth @ up], axis=-1)
     lengths = np.median(lifting.bone_lengths(truth), axis=0)
     start = time.perf_counter()
-    lifted = lifting.lift(poses, lengths, fps, lifting.LiftOptions(lock_feet=False))
+    lifted = lifting.lift(poses, lengths, fps, lifting.LiftOptions(**{"lock_feet": False, **(options or {})}))
     seconds = time.perf_counter() - start
     flat = np.zeros_like(truth_c)
     flat[..., 0], flat[..., 2] = poses[..., 0], poses[..., 1]
@@ -68,6 +73,8 @@ def evaluate(truth, fps, yaw):
         "mpjpe": 1000 * aligned_mpjpe(lifted.joints, truth_c),
         "mpjpe_flat": 1000 * aligned_mpjpe(flat, truth_c),
         "wrong_order": float(((np.sign(dz_t) != np.sign(dz_p)) & clear).sum() / max(clear.sum(), 1)),
+        "wrong_per_limb": ((np.sign(dz_t) != np.sign(dz_p)) & clear).sum(0) / np.maximum(clear.sum(0), 1),
+        "clear_per_limb": clear.sum(0),
         "flips": flips_per_second(dz_p, length, fps),
         "flips_true": flips_per_second(dz_t, length, fps),
         "frames": len(truth), "seconds": seconds,
@@ -82,7 +89,16 @@ def main():
     ap.add_argument("--max-seconds", type=float, default=20.0)
     ap.add_argument("--fps", type=float, default=30.0)
     ap.add_argument("--trials", default="05_01,05_05,05_10,60_01,60_05,61_03,143_35,55_12")
+    ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
+                    help="override a core.lifting.LiftOptions field, e.g. --option prior=2")
+    ap.add_argument("--quiet", action="store_true", help="print only the mean")
     args = ap.parse_args()
+    options = {}
+    for item in args.option:
+        name, _, value = item.partition("=")
+        if name not in lifting.LiftOptions.__dataclass_fields__:
+            ap.error(f"--option {item}: LiftOptions has no field '{name}'")
+        options[name] = type(getattr(lifting.LiftOptions(), name))(value)
     wanted = set(args.trials.split(",")) if args.trials else None
     trials, _ = cmu.find_trials(args.data)
     rows = []
@@ -93,11 +109,12 @@ def main():
         step = max(1, int(round(fps / args.fps)))
         joints = joints[::step][: int(args.max_seconds * args.fps)]
         for yaw in (float(y) for y in args.yaws.split(",")):
-            r = evaluate(joints, fps / step, yaw)
+            r = evaluate(joints, fps / step, yaw, options)
             rows.append(r)
-            print(f"{trial:7s} {style:6s} yaw {yaw:4.0f}: MPJPE {r['mpjpe']:6.1f} mm (flat {r['mpjpe_flat']:6.1f}), "
-                  f"wrong depth order {100 * r['wrong_order']:5.1f} %, flips/s/limb {r['flips']:.3f} "
-                  f"(truth {r['flips_true']:.3f}), {r['frames']} frames in {r['seconds']:.2f} s", flush=True)
+            if not args.quiet:
+                print(f"{trial:7s} {style:6s} yaw {yaw:4.0f}: MPJPE {r['mpjpe']:6.1f} mm (flat {r['mpjpe_flat']:6.1f}), "
+                      f"wrong depth order {100 * r['wrong_order']:5.1f} %, flips/s/limb {r['flips']:.3f} "
+                      f"(truth {r['flips_true']:.3f}), {r['frames']} frames in {r['seconds']:.2f} s", flush=True)
     if rows:
         mean = lambda k: float(np.mean([r[k] for r in rows]))
         print(f"MEAN over {len(rows)} clips: MPJPE {mean('mpjpe'):.1f} mm vs flat {mean('mpjpe_flat'):.1f} mm; "

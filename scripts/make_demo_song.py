@@ -1,6 +1,6 @@
 """Make the demo song assets/demo/demo_song.ogg: ~12 s of a Mozart string quartet played
 by a small orchestra (ballet), then ~12 s of a salsa groove (salsa), with a 1 s crossfade,
-so the style timeline changes partway. Our own arrangement/rendering, CC0 (see
+so the style timeline changes partway. Our own arrangement and rendering, GPL-3.0-or-later (see
 assets/demo/LICENSE.md).
 
     .venv/bin/python scripts/make_demo_song.py [--out assets/demo/demo_song.ogg]

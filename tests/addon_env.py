@@ -15,6 +15,7 @@ REPO_MODULE = "m2d_tests"
 ADDON = f"bl_ext.{REPO_MODULE}.music_to_dance"
 STYLES = ("ballet", "salsa", "pop")
 _state = {}
+_weights = {}
 
 
 def _random_weights(path):
@@ -22,6 +23,32 @@ def _random_weights(path):
             f"random_generator_weights(sys.argv[1], style_names={STYLES!r}, seed=0, fps=24.0)")
     env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE", PYTHONPATH=REPO)
     subprocess.run([sys.executable, "-c", code, path], check=True, cwd=REPO, env=env, timeout=300)
+
+
+def blender_ext_cli():
+    """Blender's own extension command line (bl_pkg/cli/blender_ext.py) of the bpy
+    module installed here, or None."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("bpy")
+    if spec is None:
+        return None
+    root = os.path.dirname(spec.origin)
+    for version in sorted(os.listdir(root), reverse=True):
+        path = os.path.join(root, version, "scripts", "addons_core", "bl_pkg", "cli", "blender_ext.py")
+        if os.path.isfile(path):
+            return path
+    return None
+
+
+def generator_weights():
+    """Path of seeded random generator weights (styles STYLES), made once per process:
+    exporting them imports torch, which is the slowest part of the set-up."""
+    if "weights" not in _weights:
+        path = os.path.join(tempfile.mkdtemp(prefix="m2d_weights_"), "generator.npz")
+        _random_weights(path)
+        _weights["weights"] = path
+    return _weights["weights"]
 
 
 def blender():
@@ -32,8 +59,7 @@ def blender():
     root = tempfile.mkdtemp(prefix="m2d_bpy_")
     os.environ["HOME"] = os.path.join(root, "home")
     os.makedirs(os.environ["HOME"])
-    weights = os.path.join(root, "generator.npz")
-    _random_weights(weights)
+    weights = generator_weights()
     repo_dir = os.path.join(root, "extensions")
     os.makedirs(repo_dir)
     os.symlink(REPO, os.path.join(repo_dir, "music_to_dance"))

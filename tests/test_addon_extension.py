@@ -8,19 +8,16 @@ import zipfile
 
 import pytest
 
+from tests import addon_env
+
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _blender_ext():
-    bpy_spec = __import__("importlib.util").util.find_spec("bpy")
-    if bpy_spec is None:
-        pytest.skip("bpy is not installed")
-    root = os.path.dirname(bpy_spec.origin)
-    for version in sorted(os.listdir(root), reverse=True):
-        path = os.path.join(root, version, "scripts", "addons_core", "bl_pkg", "cli", "blender_ext.py")
-        if os.path.isfile(path):
-            return path
-    pytest.skip("Blender's extension CLI (bl_pkg/cli/blender_ext.py) not found")
+    path = addon_env.blender_ext_cli()
+    if path is None:
+        pytest.skip("bpy with Blender's extension CLI (bl_pkg/cli/blender_ext.py) is not installed")
+    return path
 
 
 def _run(*args):
@@ -45,6 +42,6 @@ def test_build_makes_an_installable_zip_without_dev_files(tmp_path):
     assert "blender_manifest.toml" in names and "__init__.py" in names
     assert "dance_addon/operators.py" in names and "core/lifting.py" in names
     assert "dance_addon/bone_maps/mixamo.json" in names
-    for dev in ("tests/", "scripts/", ".venv/", "runs/", "pytest.ini", "requirements.txt"):
+    for dev in ("tests/", "scripts/", ".venv", "runs/", "data/", ".git", "pytest.ini", "requirements.txt"):
         assert not any(n.startswith(dev) for n in names), dev
     assert not any(n.endswith(".pyc") for n in names)

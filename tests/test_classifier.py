@@ -122,3 +122,37 @@ def test_train_command_learns_separable_styles_and_resumes(tmp_path, capsys):
     assert "resumed" in capsys.readouterr().out
     after = dict(np.load(out))
     assert np.allclose(before["out.weight"], after["out.weight"])
+
+
+def test_train_command_soundnet_front_end_runs_end_to_end(tmp_path, capsys):
+    from core.cli import main
+
+    _tiny_music_set(tmp_path / "music", seconds=4.5)
+    out = tmp_path / "sn.npz"
+    assert main(["train", "classifier", "--front-end", "soundnet", "--data", str(tmp_path / "music"),
+                 "--epochs", "1", "--folds", "0", "--batch", "4", "--lr", "1e-3", "--out", str(out),
+                 "--run-dir", str(tmp_path / "run"), "--device", "cpu"]) == 0
+    rt = cr.ClassifierRuntime.load(str(out))
+    assert rt.front_end == "soundnet"
+    from core.style_timeline import classify_samples
+
+    segs, info = classify_samples(_song(5.0), 16000, rt)
+    assert segs[-1].end == pytest.approx(5.0) and info["front_end"] == "soundnet"
+
+
+def test_feature_group_subset_parity(tmp_path):
+    groups = ["tempo", "rhythm", "modulation"]
+    mask = cr.feature_mask(groups)
+    analysis = cr.SongAnalysis(_song())
+    stats, _ = cr.mel_inputs(analysis, [0.0, 3.0])
+    model = C.build_model(dict(_meta("mel", "mlp"), feature_groups=groups))
+    model.set_standardisation(stats[:, mask] + np.array([[0.0], [1.0]]))
+    model.eval()
+    path = tmp_path / "g.npz"
+    save_weights(str(path), C.export_arrays(model), dict(_meta("mel", "mlp"), feature_groups=groups))
+    rt = cr.ClassifierRuntime.load(str(path))
+    with torch.no_grad():
+        ref = model(torch.from_numpy(stats[:, mask])).numpy()
+    assert np.abs(ref - rt.mel_logits(stats)).max() <= 1e-4  # the runtime selects the groups itself
+    with pytest.raises(DanceError, match="unknown classifier feature groups"):
+        cr.feature_mask(["timbre"])

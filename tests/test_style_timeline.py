@@ -83,3 +83,32 @@ def test_classify_samples_resamples_and_covers_duration():
 def test_missing_weights_say_how_to_get_them(tmp_path):
     with pytest.raises(DanceError, match="train"):
         st.timeline_for_audio(np.zeros(16000, np.float32), 16000, str(tmp_path / "nope.npz"))
+
+
+def test_timeline_runs_without_torch_scipy_or_soundfile():
+    """Blender has numpy only: the whole auto-style path must run with nothing else."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "class Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in ('torch', 'scipy', 'soundfile'): raise ImportError(name)\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "import numpy as np\n"
+        "from core import classifier_runtime as cr, style_timeline as st\n"
+        "n = cr.n_stat_features()\n"
+        "rt = cr.ClassifierRuntime({'feat_mean': np.zeros(n), 'feat_std': np.ones(n),\n"
+        "    'out.weight': np.ones((3, n)) * np.arange(3)[:, None] * 0.01, 'out.bias': np.zeros(3)},\n"
+        "    {'style_names': ['ballet', 'salsa', 'pop']})\n"
+        "x = np.random.default_rng(0).normal(0, 0.1, 44100 * 5).astype(np.float32)\n"
+        "segs, info = st.classify_samples(x, 44100, rt)\n"
+        "print(segs[-1].end)\n"
+    )
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    proc = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True,
+                          env=dict(os.environ, OMP_NUM_THREADS="1"))
+    assert proc.returncode == 0, proc.stderr
+    assert float(proc.stdout.strip()) == pytest.approx(5.0)

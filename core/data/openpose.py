@@ -13,7 +13,7 @@ import re
 import numpy as np
 
 from ..errors import DanceError
-from ..skeleton import NECK, NUM_JOINTS
+from ..skeleton import NUM_JOINTS
 
 ORIGINAL_FPS = 15.0
 _NUMBER = re.compile(r"(\d+)")

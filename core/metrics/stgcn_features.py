@@ -142,8 +142,9 @@ def predict(model, windows):
 
 
 def accuracy(model, windows, styles):
-    """Overall accuracy and per-style recall {style id: accuracy}."""
+    """Balanced accuracy (mean of the per-style recalls, so the style with most windows
+    does not decide it, as the paper's Average row) and {style id: recall}."""
     styles = np.asarray(styles)
     pred = predict(model, windows)
     per_style = {int(s): float(np.mean(pred[styles == s] == s)) for s in np.unique(styles)}
-    return float(np.mean(pred == styles)), per_style
+    return float(np.mean(list(per_style.values()))), per_style

@@ -1,0 +1,20 @@
+"""`python -m core bench` times the real stages on a short synthesised song."""
+
+import pytest
+
+from core.cli import main
+
+
+def test_bench_prints_a_table_of_stages(capsys):
+    pytest.importorskip("torch")  # an untrained generator is exported when none is shipped
+    assert main(["bench", "--seconds", "8"]) == 0
+    out = capsys.readouterr().out
+    assert "CPU cores" in out
+    for stage in ("decode", "beats", "generate", "smooth", "lift", "total"):
+        row = next(line for line in out.splitlines() if line.startswith(f"| {stage} |"))
+        assert float(row.split("|")[2]) > 0
+
+
+def test_bench_rejects_a_silly_length(capsys):
+    assert main(["bench", "--seconds", "1"]) == 2
+    assert "--seconds" in capsys.readouterr().err

@@ -1,0 +1,160 @@
+"""The main job end to end: scripts/render_headless.py on the shipped demo song with real
+bpy, read back with Blender's own movie and audio readers; and the bad inputs a user
+can give it."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCRIPT = os.path.join(REPO, "scripts", "render_headless.py")
+SONG = os.path.join(REPO, "assets", "demo", "demo_song.ogg")
+ENV = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE", PYTHONPATH=REPO)
+FPS, START, SECONDS, SIZE = 24, 11.0, 2.0, (96, 64)
+FIRST = 1 + int(START * FPS)  # scene frame of the first rendered frame (the song starts at frame 1)
+
+# Reads the results back in a separate Blender (keeps this process free of bpy state).
+INSPECT = r"""
+import json, os, sys, tempfile
+os.environ["HOME"] = tempfile.mkdtemp()
+import bpy, aud, numpy as np
+movie, blend, song, start = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4])
+clip = bpy.data.movieclips.load(movie)
+out = {"frames": clip.frame_duration, "size": list(clip.size)}
+sound = aud.Sound(movie)
+rate = 16000
+audio = np.asarray(sound.resample(rate, False).data()).mean(axis=1)
+ref = np.asarray(aud.Sound(song).resample(rate, False).data()).mean(axis=1)
+out["audio_seconds"] = len(audio) / rate
+out["audio_rms"] = float(np.sqrt(np.mean(audio ** 2)))
+# the movie's sound is the song from --start: compare 20 ms loudness envelopes
+def env(x):
+    n = len(x) // 320
+    return np.sqrt((x[: n * 320].reshape(n, 320) ** 2).mean(axis=1))
+a = env(audio)[5:-5]
+lags = range(-5 * 50, 5 * 50 + 1, 5)  # the song 5 s either side of --start
+scores = []
+for lag in lags:
+    i = int(start * 50) + lag + 5
+    b = env(ref)[max(0, i): max(0, i) + len(a)]
+    scores.append(np.corrcoef(a, b)[0, 1] if len(b) == len(a) and i >= 0 else -1.0)
+out["best_lag_s"] = lags[int(np.argmax(scores))] / 50.0
+out["best_corr"] = float(max(scores))
+bpy.ops.wm.open_mainfile(filepath=blend)
+scene = bpy.context.scene
+out["blend"] = {
+    "range": [scene.frame_start, scene.frame_end],
+    "output": bpy.path.abspath(scene.render.filepath),
+    "format": scene.render.image_settings.file_format,
+    "codec": scene.render.ffmpeg.codec, "audio": scene.render.ffmpeg.audio_codec,
+    "camera_keyed": scene.camera is not None and scene.camera.animation_data is not None,
+    "dancer_action": bpy.data.objects["Dancer"].animation_data.action.name,
+    "sounds": [s.type for s in scene.sequence_editor.strips_all],
+}
+print("RESULT " + json.dumps(out))
+"""
+
+
+def _run(args, timeout=240):
+    return subprocess.run([sys.executable, SCRIPT, *args], cwd=REPO, env=ENV, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def weights(tmp_path_factory):
+    path = str(tmp_path_factory.mktemp("weights") / "generator.npz")
+    code = ("import sys; from core.export import random_generator_weights; "
+            "random_generator_weights(sys.argv[1], seed=0, width=0.5)")
+    subprocess.run([sys.executable, "-c", code, path], cwd=REPO, env=ENV, check=True, timeout=300)
+    return path
+
+
+@pytest.fixture(scope="module")
+def rendered(weights, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("render")
+    out, blend, frames = folder / "dance.mp4", folder / "dance.blend", folder / "frames"
+    proc = _run(["--audio", SONG, "--out", str(out), "--start", str(START), "--seconds", str(SECONDS),
+                 "--resolution", f"{SIZE[0]}x{SIZE[1]}", "--engine", "workbench", "--style", "salsa",
+                 "--seed", "5", "--weights", weights, "--frames-dir", str(frames), "--blend", str(blend)])
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    inspect = subprocess.run([sys.executable, "-c", INSPECT, str(out), str(blend), SONG, str(START)],
+                             cwd=REPO, env=ENV, capture_output=True, text=True, timeout=120)
+    line = next((l for l in inspect.stdout.splitlines() if l.startswith("RESULT ")), None)
+    assert line, inspect.stdout[-2000:] + inspect.stderr[-2000:]
+    return proc, folder, json.loads(line[len("RESULT "):])
+
+
+def test_mp4_has_every_frame_and_the_song_from_start(rendered):
+    proc, folder, info = rendered
+    n = int(SECONDS * FPS)
+    assert info["frames"] == n and info["size"] == list(SIZE)
+    assert abs(info["audio_seconds"] - SECONDS) < 0.1  # an AAC stream as long as the video
+    assert info["audio_rms"] > 0.01
+    assert abs(info["best_lag_s"]) <= 0.1 and info["best_corr"] > 0.6  # in sync with the song at --start
+    assert sorted(os.listdir(folder)) == ["dance.blend", "dance.mp4", "frames"]  # no partial files left
+    assert f"{n}/{n} frames" in proc.stdout and "left" in proc.stdout  # progress on the terminal
+
+
+def _frames(folder):
+    names = sorted(os.listdir(folder / "frames"))
+    assert names == [f"frame_{FIRST + i:04d}.png" for i in range(int(SECONDS * FPS))]
+    return [np.asarray(Image.open(folder / "frames" / name).convert("RGB"), dtype=np.float32) / 255 for name in names]
+
+
+def test_avatar_moves_and_stays_inside_the_frame(rendered):
+    _, folder, _ = rendered
+    frames = _frames(folder)
+    assert frames[0].shape == (SIZE[1], SIZE[0], 3)
+    changes = [np.abs(a - b).mean() for a, b in zip(frames[:-1], frames[1:])]
+    assert np.mean(np.array(changes) > 1e-4) > 0.5  # most frames differ from the one before
+    for image in frames:
+        r, g, b = image[..., 0], image[..., 1], image[..., 2]
+        avatar = (r - b > 0.2) & (r - g > 0.1)  # the orange body; floor and sky are grey
+        assert avatar.sum() > 30  # the dancer is in view, not a speck
+        border = np.concatenate([avatar[0], avatar[-1], avatar[:, 0], avatar[:, -1]])
+        assert not border.any()  # ... and never touches the image border
+
+
+def test_blend_opens_as_the_render_scene(rendered):
+    _, folder, info = rendered
+    scene = info["blend"]
+    assert scene["range"] == [FIRST, FIRST + int(SECONDS * FPS) - 1]
+    assert scene["output"] == str(folder / "dance.mp4")
+    assert (scene["format"], scene["codec"], scene["audio"]) == ("FFMPEG", "H264", "AAC")
+    assert scene["camera_keyed"] and scene["dancer_action"] == "demo_song seed 5"
+    assert scene["sounds"] == ["SOUND"]  # the song; the encode scene is gone
+
+
+@pytest.mark.parametrize("change, setting", [
+    ({"--audio": "missing_song.ogg"}, "--audio"),
+    ({"--out": "no_such_folder/dance.mp4"}, "--out"),
+    ({"--engine": "povray"}, "--engine"),
+    ({"--seconds": "0"}, "--seconds"),
+    ({"--resolution": "97x64"}, "--resolution"),
+    ({"--style": "auto", "--classifier": "missing_classifier.npz"}, "--classifier"),
+])
+def test_bad_input_one_line_nonzero_and_no_file(tmp_path, weights, change, setting):
+    args = {"--audio": SONG, "--out": str(tmp_path / "dance.mp4"), "--seconds": "1", "--style": "salsa",
+            "--engine": "WORKBENCH", "--resolution": "96x64", "--weights": weights}
+    args.update({k: str(tmp_path / v) if k in ("--audio", "--out", "--classifier") else v for k, v in change.items()})
+    proc = _run([x for kv in args.items() for x in kv], timeout=60)
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and setting in lines[0], proc.stderr
+    assert os.listdir(tmp_path) == []
+
+
+def test_unreadable_song_is_refused_after_blender_starts(tmp_path, weights):
+    bad = tmp_path / "noise.wav"
+    bad.write_bytes(b"RIFF\x00\x00garbage" * 50)
+    proc = _run(["--audio", str(bad), "--out", str(tmp_path / "dance.mp4"), "--style", "salsa",
+                 "--weights", weights, "--engine", "WORKBENCH", "--resolution", "96x64"], timeout=120)
+    assert proc.returncode == 2
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: ") and "noise.wav" in last and "Traceback" not in proc.stderr
+    assert sorted(os.listdir(tmp_path)) == ["noise.wav"]
