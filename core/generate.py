@@ -11,13 +11,10 @@ from .latent import sample_gp_noise
 from .runtime import FRAMES_PER_STEP
 from .smoothing import smooth_poses
 from .timeline import frame_styles, step_styles
-from .skeleton import MID_HIP
+from .data import normalise
 
 MIN_DURATION = 0.5
 DEFAULT_FPS = 24.0
-# The paper's per-frame box normalisation keeps no scale: boxes of real dancers are
-# about this many torso lengths across (diagonal), which is how it is mapped back.
-BBOX_DIAGONAL_TORSO = 2.6
 
 
 @dataclass
@@ -45,15 +42,9 @@ class Dance:
 def to_body_units(poses, normalisation):
     """Invert the training normalisation recorded in the weights' metadata."""
     method = normalisation.get("method")
-    if method == "root_window":
-        return poses  # trained in body units already
-    if method == "bbox":
-        diagonal = float(normalisation.get("diagonal_torso", BBOX_DIAGONAL_TORSO))
-        out = (poses - 0.5) * diagonal
-        if normalisation.get("y_down", False):
-            out[..., 1] = -out[..., 1]
-        return out - out[0, MID_HIP]
-    raise DanceError(f"unknown normalisation '{method}' in the generator's metadata")
+    if method not in normalise.METHODS:
+        raise DanceError(f"unknown normalisation '{method}' in the generator's metadata")
+    return normalise.to_body_units(poses, method)
 
 
 def resample_frames(poses, fps_in, fps_out, num_frames):

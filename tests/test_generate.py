@@ -44,3 +44,17 @@ def test_style_timeline_reaches_the_frames(runtime):
 def test_too_short(runtime):
     with pytest.raises(DanceError, match="at least 0.5 s"):
         generate_dance(runtime, 0.2, 0, single_style(0.2, "pop"))
+
+
+def test_bbox_trained_weights_are_mapped_back_to_body_units(tmp_path):
+    from core.weights import load_weights, save_weights
+
+    path = random_generator_weights(tmp_path / "g.npz", seed=4, width=0.5)
+    arrays, meta = load_weights(path, "generator", (1,))
+    meta["normalisation"] = {"method": "bbox"}
+    save_weights(tmp_path / "bbox.npz", arrays, meta)
+    rt = GeneratorRuntime.load(tmp_path / "bbox.npz")
+    dance = generate_dance(rt, 2.0, 0, single_style(2.0, "ballet"), smooth=False)
+    np.testing.assert_allclose(dance.poses[0, 8], 0.0, atol=1e-5)  # first mid-hip at the origin
+    torso = np.linalg.norm(dance.poses[:, 1] - dance.poses[:, 8], axis=-1)
+    assert abs(np.median(torso) - 1.0) < 0.05  # one unit = the median torso length
