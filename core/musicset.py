@@ -196,7 +196,9 @@ def mma_source(recipe):
     bpm = recipe["bpm"]
     bars = int(np.ceil((recipe["clip_seconds"] + 3.0) * bpm / 240.0)) + 1
     prog = PROGRESSIONS[recipe["progression"]]
-    lines = [f"Tempo {bpm:.1f}", f"Groove {recipe['group']}", f"Transpose {recipe['transpose']}"]
+    # MMA humanises timing and velocity with its own random generator: seed it
+    lines = [f"RndSeed {recipe['seed'] % 100000}", f"Tempo {bpm:.1f}", f"Groove {recipe['group']}",
+             f"Transpose {recipe['transpose']}"]
     if recipe.get("pad"):
         lines += ["Begin Chord-Pad", f"  Voice {PAD_VOICES[int(rng.integers(len(PAD_VOICES)))]}",
                   "  Sequence { 1 1 60 }", "  Octave 5", "  Volume mp", "End"]

@@ -32,6 +32,9 @@ def add_train_parser(sub):
     p.add_argument("--features", default=None,
                    help="comma-separated feature groups of the mel front end (default all: "
                         + ",".join(cr.FEATURE_GROUPS) + ")")
+    p.add_argument("--eq-augment", type=float, default=0.0,
+                   help="strength of random mastering-EQ augmentation (tilt, low and high shelves) of the "
+                        "spectral-shape features, 0 = off, 1 = up to +-6 dB tilt, +12 dB shelves")
     p.add_argument("--epochs", type=int, default=60)
     p.add_argument("--batch", type=int, default=32)
     p.add_argument("--lr", type=float, default=3e-3)
@@ -144,6 +147,31 @@ def _soundnet_batch(data, owner, index, starts_of, rng=None):
 
 # ---------------------------------------------------------------- training
 
+def eq_augment(stats, shape_columns, strength, rng):
+    """Add a random mastering EQ to the spectral-shape features. Rendered MIDI is duller
+    and thinner in the bass than produced records; band means in dB shift additively
+    under an EQ, so the curve is added in feature space (then re-centred, as the
+    features are level-free)."""
+    if strength <= 0 or len(shape_columns) == 0:
+        return stats
+    n, k = len(stats), len(shape_columns)
+    pos = np.linspace(-1.0, 1.0, k)
+    tilt = rng.uniform(-6, 6, (n, 1)) * pos[None] * strength
+    high = rng.uniform(0, 12, (n, 1)) * strength / (1 + np.exp(-(pos[None] - 0.4) * 8))
+    low = rng.uniform(0, 12, (n, 1)) * strength / (1 + np.exp((pos[None] + 0.7) * 10))
+    curve = tilt + high + low
+    out = stats.copy()
+    shape = out[:, shape_columns] + curve
+    out[:, shape_columns] = shape - shape.mean(axis=1, keepdims=True)
+    return out
+
+
+def shape_columns(groups):
+    """Columns of the 'shape' group inside the selected statistics vector."""
+    mask = cr.feature_mask(groups)
+    shape = cr.feature_mask(["shape"])
+    return np.flatnonzero(shape[mask])
+
 def _meta(args):
     return {"kind": cr.KIND, "architecture_version": 1, "front_end": args.front_end,
             "head": args.head, "hidden": args.hidden, "style_names": list(STYLES),
@@ -160,7 +188,11 @@ def train_one(args, meta, inputs, labels, owner, data, ckpt_path, log, device):
     rng = np.random.default_rng(args.seed)
     model = build_model(meta)
     if args.front_end == "mel":
-        model.set_standardisation(inputs["stats"])
+        # standardise over EQ-augmented copies so augmented shapes are in range
+        std_rng = np.random.default_rng(args.seed + 1)
+        eq_cols0 = shape_columns(meta["feature_groups"])
+        model.set_standardisation(np.concatenate(
+            [inputs["stats"], eq_augment(inputs["stats"], eq_cols0, getattr(args, "eq_augment", 0.0), std_rng)]))
     model.to(device)
     opt = torch.optim.Adam(model.parameters(), lr=args.lr, weight_decay=args.weight_decay)
     start_epoch = 0
@@ -176,6 +208,8 @@ def train_one(args, meta, inputs, labels, owner, data, ckpt_path, log, device):
     class_w = torch.tensor(counts.sum() / np.maximum(counts, 1) / len(STYLES), dtype=torch.float32, device=device)
     loss_fn = torch.nn.CrossEntropyLoss(weight=class_w)
     starts_of = np.concatenate([d["starts"] for d in data]) if args.front_end == "soundnet" else None
+    eq_cols = shape_columns(meta["feature_groups"]) if args.front_end == "mel" else []
+    eq_strength = getattr(args, "eq_augment", 0.0)
     n = len(labels)
     for epoch in range(start_epoch, args.epochs):
         t0 = time.time()
@@ -190,7 +224,7 @@ def train_one(args, meta, inputs, labels, owner, data, ckpt_path, log, device):
             if args.front_end == "soundnet":
                 logits = model(torch.as_tensor(_soundnet_batch(data, owner, idx, starts_of, rng), device=device))
             else:
-                stats = torch.as_tensor(inputs["stats"][idx], device=device)
+                stats = torch.as_tensor(eq_augment(inputs["stats"][idx], eq_cols, eq_strength, rng), device=device)
                 patches = torch.as_tensor(inputs["patches"][idx], device=device) if args.head == "cnn" else None
                 logits = model(stats, patches)
             loss = loss_fn(logits, y)
@@ -274,6 +308,8 @@ def run(args):
     tag = f"{args.front_end}-{args.head}" if args.front_end == "mel" else "soundnet"
     if args.features:
         tag += "-" + args.features.replace(",", "+")
+    if args.eq_augment:
+        tag += f"-eq{args.eq_augment:g}"
     t_start = time.time()
     items = load_index(args.data)
     by_split = {s: [it for it in items if it["split"] == s] for s in ("train", "heldout_group", "heldout_soundfont")}

@@ -25,8 +25,13 @@ _DEV_ONLY = {".venv45/lib/site.py": "x", "runs/gan/checkpoint.pt": "x", "data/cm
 def _copy_checkout(stage):
     """The checkout's files (tests, scripts and all) plus the dev-only clutter above,
     so the manifest's build excludes are what keeps them out of the zip."""
-    skip = {".git", ".venv", ".venv45", "runs", "out", "build", "data", "__pycache__", ".pytest_cache"}
-    shutil.copytree(REPO, stage, ignore=lambda d, names: [n for n in names if n in skip or n.endswith(".pyc")])
+    top = {".git", ".venv", ".venv45", "runs", "out", "build", "data", ".pytest_cache"}  # only at the root
+
+    def ignore(folder, names):
+        at_root = os.path.samefile(folder, REPO)
+        return [n for n in names if (at_root and n in top) or n == "__pycache__" or n.endswith(".pyc")]
+
+    shutil.copytree(REPO, stage, ignore=ignore)
     for rel, text in _DEV_ONLY.items():
         os.makedirs(os.path.dirname(os.path.join(stage, rel)), exist_ok=True)
         with open(os.path.join(stage, rel), "w") as f:

@@ -95,7 +95,7 @@ def test_mp4_has_every_frame_and_the_song_from_start(rendered):
     assert info["frames"] == n and info["size"] == list(SIZE)
     assert abs(info["audio_seconds"] - SECONDS) < 0.1  # an AAC stream as long as the video
     assert info["audio_rms"] > 0.01
-    assert abs(info["best_lag_s"]) <= 0.1 and info["best_corr"] > 0.6  # in sync with the song at --start
+    assert abs(info["best_lag_s"]) <= 0.1 and info["best_corr"] > 0.8  # in sync with the song at --start
     assert sorted(os.listdir(folder)) == ["dance.blend", "dance.mp4", "frames"]  # no partial files left
     assert f"{n}/{n} frames" in proc.stdout and "left" in proc.stdout  # progress on the terminal
 
