@@ -1,11 +1,19 @@
 """`python -m core train gan`: the paper's adversarial training, made reproducible.
 
-BCE adversarial loss + 100 x L1 to a real clip of the same style, label smoothing
+BCE adversarial loss + 100 x L1 to real clips of the same style, label smoothing
 (real targets U[0.7, 1.2], fake U[0, 0.3]), Adam for G (2e-3, betas 0.5/0.999), SGD for
 D (2e-4), one D step per G step, class-balanced sampling, GP-noise limb augmentation.
 Every random draw derives from (seed, epoch), so a run resumed from its per-epoch
 checkpoint continues exactly as if it had never stopped. `torchrun` gives
 DistributedDataParallel (gloo on CPU, nccl on CUDA).
+
+The L1 term. The paper pairs each generated clip with a random real clip of its style
+("paired"). Its minimiser ignores the noise: the per-style median clip, and with weight
+100 the generator collapses onto it (measured on CMU: generated pose spread across
+seeds 0.0005 vs 0.4 real, by epoch 5). "nearest" (default) instead pulls, for each
+real clip, only the generated clip of the same style closest to it (as in implicit
+maximum-likelihood estimation), so outputs are pushed to cover the real clips rather
+than their mean.
 """
 
 import json
@@ -38,6 +46,9 @@ def add_train_parser(sub):
     p.add_argument("--normalisation", choices=["root_window", "bbox"], default="root_window")
     p.add_argument("--fps", type=float, default=24.0)
     p.add_argument("--stride", type=int, default=16, help="window stride in frames (temporal-shift augmentation)")
+    p.add_argument("--reconstruction", choices=["nearest", "paired"], default="nearest",
+                   help="L1 term: to the nearest generated clip per real clip (default), or the paper's random pairing")
+    p.add_argument("--l1-weight", type=float, default=L1_WEIGHT)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--cache", default=None, help="folder for the prepared-windows cache (default RUN/cache)")
@@ -177,8 +188,8 @@ class GanTrainer:
 
         self.g_opt.zero_grad(set_to_none=True)
         adv = bce(self.D_train(fake, frame_styles), torch.ones(b, device=self.device))
-        l1 = (fake - real).abs().sum(dim=-1).mean()  # paper: sum over x, y; mean over joints, frames
-        g_loss = adv + L1_WEIGHT * l1
+        l1 = self.reconstruction(fake, real, frame_styles[:, 0])
+        g_loss = adv + self.config.get("l1_weight", L1_WEIGHT) * l1
         g_loss.backward()
         self.g_opt.step()
         losses = {"d": d_loss.item(), "g_adv": adv.item(), "l1": l1.item()}
@@ -187,6 +198,17 @@ class GanTrainer:
             raise DanceError(f"training diverged at epoch {self.epoch}: loss {bad[0]} is {losses[bad[0]]}; "
                              "lower the learning rate or check the data")
         return losses
+
+    def reconstruction(self, fake, real, styles):
+        """Mean L1 (paper: sum over x, y; mean over joints and frames) between real and
+        generated clips, paired at random or by nearest neighbour within a style."""
+        if self.config.get("reconstruction", "nearest") == "paired":
+            return (fake - real).abs().sum(dim=-1).mean()
+        b = fake.shape[0]
+        dist = (real[:, None] - fake[None, :]).abs().sum(dim=-1).mean(dim=(2, 3))  # (real, fake)
+        other_style = styles[:, None] != styles[None, :]
+        dist = dist.masked_fill(other_style, float("inf"))
+        return dist.min(dim=1).values.mean() if b else dist.sum()
 
     def epoch_batches(self, epoch):
         """Deterministic batches for an epoch: (real, styles, noise, rng) per step, this rank's share."""
@@ -307,6 +329,7 @@ def run(args):
         "seed": args.seed, "batch_size": args.batch_size, "windows_per_epoch": args.windows_per_epoch,
         "width": args.width, "normalisation": args.normalisation, "fps": args.fps, "stride": args.stride,
         "data": os.path.abspath(args.data), "styles": list(train.style_names),
+        "reconstruction": args.reconstruction, "l1_weight": args.l1_weight,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

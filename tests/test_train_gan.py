@@ -86,3 +86,18 @@ def test_ddp_one_step_with_two_cpu_processes(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     a, b = np.load(tmp_path / "rank0.npy"), np.load(tmp_path / "rank1.npy")
     assert np.array_equal(a, b)  # gradients were averaged: both ranks hold the same model
+
+
+def test_nearest_reconstruction_rewards_covering_the_real_clips_not_their_mean():
+    windows, styles = tiny_data()
+    trainer = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, reconstruction="nearest"))
+    real = torch.from_numpy(windows[:6])
+    same = torch.zeros(6, dtype=torch.long)
+    covering = real[torch.tensor([1, 0, 3, 2, 5, 4])]  # every real clip has an exact generated match
+    collapsed = real.median(dim=0).values.expand_as(real)  # one clip, the minimiser of random pairing
+    assert trainer.reconstruction(covering, real, same) < 1e-6
+    assert trainer.reconstruction(collapsed, real, same) > 0.1
+    # clips of another style are never matched
+    assert trainer.reconstruction(covering, real, torch.tensor([0, 1, 0, 1, 0, 1])) > 0.1
+    paired = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, reconstruction="paired"))
+    assert paired.reconstruction(covering, real, same) > paired.reconstruction(collapsed, real, same)
