@@ -49,6 +49,7 @@ FEATURE_GROUPS = {
     "flux": MOD_GROUPS,
     "tempo": 4,  # log tempo, pulse clarity, triple score, onset strength
     "rhythm": tempo.RHYTHM_FEATURES - 4,  # onset autocorrelation, beat and fixed lags
+    "pattern": tempo.BEAT_PROFILE_POSITIONS,  # onset strength at 8 points inside the beat
 }
 
 
@@ -153,8 +154,12 @@ def mel_stats(logmel_window, env_context, beat_frames=None):
         mod.append(spec[sel].mean(axis=0) if sel.any() else np.zeros(MOD_GROUPS))
     mod = np.log1p(np.stack(mod, axis=1)).ravel()  # (groups * bands)
     flux = np.maximum(0.0, np.diff(logmel_window, axis=0)).reshape(len(logmel_window) - 1, MOD_GROUPS, -1).mean(axis=(0, 2))
+    if beat_frames is None:
+        bpm, _ = tempo.tempo_from_envelope(env_context, tempo.ENV_FPS)
+        beat_frames = tempo.track_beats(env_context, tempo.ENV_FPS, bpm)
     rhythm = tempo.rhythm_features(env_context, tempo.ENV_FPS, beat_frames)
-    return np.concatenate([shape, dyn, mod, np.log1p(flux), rhythm]).astype(np.float32)
+    pattern = tempo.beat_profile(env_context, beat_frames)
+    return np.concatenate([shape, dyn, mod, np.log1p(flux), rhythm, pattern]).astype(np.float32)
 
 
 def mel_inputs(analysis, starts):

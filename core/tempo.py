@@ -191,3 +191,23 @@ def rhythm_features(env, fps=ENV_FPS, beat_frames=None):
     sec_lags = [ac_at(s * fps) for s in RHYTHM_SECONDS_LAGS]
     head = [np.log2(bpm / PRIOR_BPM), clarity, triple, float(np.log1p(env.mean()))]
     return np.array(head + beat_lags + sec_lags, dtype=np.float32)
+
+
+BEAT_PROFILE_POSITIONS = 8
+
+
+def beat_profile(env, beat_frames, positions=BEAT_PROFILE_POSITIONS):
+    """Mean onset strength at `positions` evenly spaced points inside each beat (beat
+    onset first), normalised to sum 1: where the onsets fall between the beats (eighths,
+    syncopation, the cha-cha's 4-and). Uniform when there are too few beats."""
+    env = np.asarray(env, dtype=np.float64)
+    beats = np.asarray(beat_frames, dtype=np.float64)
+    if len(beats) < 3:
+        return np.full(positions, 1.0 / positions, dtype=np.float32)
+    acc = np.zeros(positions)
+    for a, b in zip(beats[:-1], beats[1:]):
+        idx = np.round(a + (b - a) * np.arange(positions) / positions).astype(int)
+        lo, hi = np.clip(idx - 1, 0, len(env) - 1), np.clip(idx + 1, 0, len(env) - 1)
+        acc += np.maximum(np.maximum(env[lo], env[np.clip(idx, 0, len(env) - 1)]), env[hi])
+    total = acc.sum()
+    return (acc / total if total > 1e-9 else np.full(positions, 1.0 / positions)).astype(np.float32)

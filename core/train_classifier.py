@@ -17,7 +17,7 @@ from . import classifier_runtime as cr
 from .errors import DanceError
 
 STYLES = ("ballet", "salsa", "pop")
-FEATURE_VERSION = 1
+FEATURE_VERSION = 2
 AUDIO_EXTS = (".wav", ".flac", ".ogg", ".mp3")
 
 

@@ -12,6 +12,7 @@ runs in its own process, on 2 s of the demo song from 10 s."""
 import argparse
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -44,6 +45,18 @@ def main():
                        check=True, cwd=REPO, env=env)
         print(f"weights: random (seeded) {weights}")
     rows = []
+    try:
+        _bench(args, env, work, weights, rows)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    print(f"\nrendering at {args.resolution}, {os.cpu_count()} CPU cores (machine load: {os.getloadavg()[0]:.1f})")
+    print("| engine | frames | first frame (s) | frames/s after the first | frames/s overall |")
+    print("|---|---|---|---|---|")
+    for engine, n, first, rate, overall in rows:
+        print(f"| {engine} | {n} | {first:.1f} | {rate:.2f} | {overall:.2f} |")
+
+
+def _bench(args, env, work, weights, rows):
     for engine in args.engines:
         frames = args.eevee_frames if engine.upper() == "EEVEE" else args.frames
         out = os.path.join(work, f"{engine.lower()}.mp4")
@@ -58,11 +71,6 @@ def main():
         n, total, first, rate = match.groups()
         rows.append((engine, int(n), float(first), float(rate) if rate else float("nan"), int(n) / float(total)))
         print(f"{engine}: {match.group(0)}", flush=True)
-    print(f"\nrendering at {args.resolution}, {os.cpu_count()} CPU cores (machine load: {os.getloadavg()[0]:.1f})")
-    print(f"| engine | frames | first frame (s) | frames/s after the first | frames/s overall |")
-    print(f"|---|---|---|---|---|")
-    for engine, n, first, rate, overall in rows:
-        print(f"| {engine} | {n} | {first:.1f} | {rate:.2f} | {overall:.2f} |")
 
 
 if __name__ == "__main__":

@@ -41,8 +41,10 @@ def parse_args(argv):
     p.add_argument("--out", required=True, help="video to write (.mp4, H.264 + AAC)")
     p.add_argument("--seconds", type=float, default=None, help="render only this many seconds (default: to the end)")
     p.add_argument("--start", type=float, default=0.0, help="start this many seconds into the song (default 0)")
-    p.add_argument("--resolution", default="1280x720", help="WIDTHxHEIGHT in pixels, both even (default 1280x720)")
-    p.add_argument("--engine", default="EEVEE", help="WORKBENCH (fast, flat), EEVEE (default) or CYCLES (slow)")
+    p.add_argument("--resolution", default="960x540", help="WIDTHxHEIGHT in pixels, both even (default 960x540)")
+    p.add_argument("--engine", default="WORKBENCH",
+                   help="WORKBENCH (default: fast, flat shading), EEVEE (shadows; seconds a frame without a GPU) "
+                        "or CYCLES (path traced, slowest)")
     p.add_argument("--seed", type=int, default=0, help="random seed: same seed and song, same dance (default 0)")
     p.add_argument("--style", default="auto", help="'auto' follows the music, or a style name of the model")
     p.add_argument("--fps", type=int, default=24, help="frames per second (default 24)")
@@ -202,7 +204,7 @@ def _op(call, **kwargs):
 
 
 def build_scene(bpy, args):
-    """Song, avatar, dance, then the render set-up. Returns (scene, strip, body)."""
+    """Song, avatar, dance, then the render set-up. Returns (scene, music strip)."""
     import _render_scene as rs
 
     scene = bpy.context.scene
@@ -232,9 +234,12 @@ def build_scene(bpy, args):
 
     body = next(c for c in rig.children if c.type == "MESH")
     rs.paint_avatar(body)
-    rs.set_engine(scene, args.engine)
+    try:
+        rs.set_engine(scene, args.engine)
+    except ValueError as exc:
+        raise DanceError(f"--engine {args.engine}: {exc}; use WORKBENCH or EEVEE") from None
     points = rs.body_points(scene, body, range(first, last + 1))
-    camera, track = rs.add_camera(scene, points, first)
+    _, track = rs.add_camera(scene, points, first)
     travel = np.abs(points[..., :2] - points[:1, :, :2].mean(axis=1, keepdims=True)).max()
     rs.add_floor(scene, points[..., :2].reshape(-1, 2).mean(axis=0), track.distance * 4 + travel + 10.0)
     rs.add_light(scene)
@@ -272,7 +277,10 @@ def render(bpy, args, tmp):
                                  f"(engine {args.engine}); see Blender's messages above")
             t0 = time.perf_counter()
             sound_path = bpy.path.abspath(strip.sound.filepath)
-            rs.encode_movie(scene, frame_files, sound_path, strip.frame_start, partial)
+            try:
+                rs.encode_movie(scene, frame_files, sound_path, strip.frame_start, partial)
+            except (RuntimeError, ValueError) as exc:
+                raise DanceError(f"encoding {args.out} failed: {exc}") from None
             terminal.write(f"encode  H.264 + AAC in {time.perf_counter() - t0:.1f} s\n")
         os.replace(partial, args.out)
     finally:

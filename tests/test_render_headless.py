@@ -9,7 +9,6 @@ import sys
 
 import numpy as np
 import pytest
-from PIL import Image
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPT = os.path.join(REPO, "scripts", "render_headless.py")
@@ -23,7 +22,7 @@ INSPECT = r"""
 import json, os, sys, tempfile
 os.environ["HOME"] = tempfile.mkdtemp()
 import bpy, aud, numpy as np
-movie, blend, song, start = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4])
+movie, blend, song, start, frames = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4]), sys.argv[5]
 clip = bpy.data.movieclips.load(movie)
 out = {"frames": clip.frame_duration, "size": list(clip.size)}
 sound = aud.Sound(movie)
@@ -45,6 +44,22 @@ for lag in lags:
     scores.append(np.corrcoef(a, b)[0, 1] if len(b) == len(a) and i >= 0 else -1.0)
 out["best_lag_s"] = lags[int(np.argmax(scores))] / 50.0
 out["best_corr"] = float(max(scores))
+out["pngs"], previous, out["changes"], out["avatar_px"], out["avatar_on_border"] = [], None, [], [], []
+for name in sorted(os.listdir(frames)):
+    image = bpy.data.images.load(os.path.join(frames, name))
+    w, h = image.size
+    px = np.empty(w * h * 4, dtype=np.float32)
+    image.pixels.foreach_get(px)
+    px = px.reshape(h, w, 4)[..., :3]
+    bpy.data.images.remove(image)
+    r, g, b = px[..., 0], px[..., 1], px[..., 2]
+    avatar = (r - b > 0.2) & (r - g > 0.1)  # the orange body; floor and sky are grey
+    out["pngs"].append([name, w, h])
+    out["avatar_px"].append(int(avatar.sum()))
+    out["avatar_on_border"].append(int(avatar[0].sum() + avatar[-1].sum() + avatar[:, 0].sum() + avatar[:, -1].sum()))
+    if previous is not None:
+        out["changes"].append(float(np.abs(px - previous).mean()))
+    previous = px
 bpy.ops.wm.open_mainfile(filepath=blend)
 scene = bpy.context.scene
 out["blend"] = {
@@ -82,7 +97,7 @@ def rendered(weights, tmp_path_factory):
                  "--resolution", f"{SIZE[0]}x{SIZE[1]}", "--engine", "workbench", "--style", "salsa",
                  "--seed", "5", "--weights", weights, "--frames-dir", str(frames), "--blend", str(blend)])
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    inspect = subprocess.run([sys.executable, "-c", INSPECT, str(out), str(blend), SONG, str(START)],
+    inspect = subprocess.run([sys.executable, "-c", INSPECT, str(out), str(blend), SONG, str(START), str(frames)],
                              cwd=REPO, env=ENV, capture_output=True, text=True, timeout=120)
     line = next((l for l in inspect.stdout.splitlines() if l.startswith("RESULT ")), None)
     assert line, inspect.stdout[-2000:] + inspect.stderr[-2000:]
@@ -100,24 +115,13 @@ def test_mp4_has_every_frame_and_the_song_from_start(rendered):
     assert f"{n}/{n} frames" in proc.stdout and "left" in proc.stdout  # progress on the terminal
 
 
-def _frames(folder):
-    names = sorted(os.listdir(folder / "frames"))
-    assert names == [f"frame_{FIRST + i:04d}.png" for i in range(int(SECONDS * FPS))]
-    return [np.asarray(Image.open(folder / "frames" / name).convert("RGB"), dtype=np.float32) / 255 for name in names]
-
-
 def test_avatar_moves_and_stays_inside_the_frame(rendered):
-    _, folder, _ = rendered
-    frames = _frames(folder)
-    assert frames[0].shape == (SIZE[1], SIZE[0], 3)
-    changes = [np.abs(a - b).mean() for a, b in zip(frames[:-1], frames[1:])]
-    assert np.mean(np.array(changes) > 1e-4) > 0.5  # most frames differ from the one before
-    for image in frames:
-        r, g, b = image[..., 0], image[..., 1], image[..., 2]
-        avatar = (r - b > 0.2) & (r - g > 0.1)  # the orange body; floor and sky are grey
-        assert avatar.sum() > 30  # the dancer is in view, not a speck
-        border = np.concatenate([avatar[0], avatar[-1], avatar[:, 0], avatar[:, -1]])
-        assert not border.any()  # ... and never touches the image border
+    _, folder, info = rendered
+    n = int(SECONDS * FPS)
+    assert info["pngs"] == [[f"frame_{FIRST + i:04d}.png", *SIZE] for i in range(n)]
+    assert np.mean(np.array(info["changes"]) > 1e-4) > 0.5  # most frames differ from the one before
+    assert min(info["avatar_px"]) > 30  # the dancer is in view on every frame, not a speck
+    assert max(info["avatar_on_border"]) == 0  # ... and never touches the image border
 
 
 def test_blend_opens_as_the_render_scene(rendered):
@@ -158,3 +162,24 @@ def test_unreadable_song_is_refused_after_blender_starts(tmp_path, weights):
     last = proc.stderr.strip().splitlines()[-1]
     assert last.startswith("error: ") and "noise.wav" in last and "Traceback" not in proc.stderr
     assert sorted(os.listdir(tmp_path)) == ["noise.wav"]
+
+
+def test_camera_fit_keeps_a_travelling_body_inside_the_frame_and_tight():
+    from scripts._framing import fit_camera, half_tangents, project
+
+    rng = np.random.default_rng(0)
+    n = 200
+    t = np.arange(n) / 24.0
+    centre = np.column_stack([1.5 * np.sin(t), 0.8 * t, np.zeros(n)])  # sways sideways, walks away
+    body = rng.uniform([-0.3, -0.2, 0.0], [0.3, 0.2, 1.8], size=(n, 60, 3))
+    body[:, 0, 2] = -0.2  # a foot through the floor: hidden, must not lower the framing
+    points = centre[:, None, :] + body
+    tan_x, tan_y = half_tangents(35.0, 36.0, 640, 360)
+    track = fit_camera(points, tan_x, tan_y, fps=24, margin=0.1)
+    visible = points.copy()
+    visible[..., 2] = np.maximum(visible[..., 2], 0.0)
+    uv = project(visible, track.locations, tan_x, tan_y)
+    assert np.abs(uv).max() <= 0.9 + 1e-9  # inside the frame with the margin, every frame
+    assert np.abs(uv).max() > 0.85  # and not framed needlessly far away
+    assert np.ptp(track.locations[:, 1]) > 5  # it follows the dancer away from the camera
+    assert np.abs(np.diff(track.locations[:, 0], 2)).max() < 0.01  # smoothly

@@ -56,3 +56,16 @@ def test_rhythm_features_fixed_length_and_tempo_sensitive():
     fs = [tempo.rhythm_features(tempo.onset_envelope(x, RATE)[0]) for x in (slow, fast)]
     assert fs[0].shape == fs[1].shape == (tempo.RHYTHM_FEATURES,)
     assert fs[1][0] > fs[0][0]  # log2 tempo feature
+
+
+def test_beat_profile_finds_the_offbeat():
+    on, _ = click_track(100, 15, noise=0.001)
+    off, _ = click_track(100, 15, first=0.5 + 0.3, noise=0.0, seed=1)  # clicks half a beat later
+    x = on + 0.6 * off
+    env, fps = tempo.onset_envelope(x, RATE)
+    info = tempo.estimate_beats(x, RATE)
+    prof = tempo.beat_profile(env, np.round(info.beat_times * fps).astype(int))
+    assert prof.shape == (tempo.BEAT_PROFILE_POSITIONS,) and abs(prof.sum() - 1) < 1e-5
+    assert set(np.argsort(prof)[-2:]) == {0, 4}
+    plain = tempo.beat_profile(*tempo.onset_envelope(on, RATE)[:1], np.round(tempo.estimate_beats(on, RATE).beat_times * fps).astype(int))
+    assert prof[4] > 3 * plain[4]
