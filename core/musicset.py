@@ -406,7 +406,7 @@ def build(out_dir, per_class=100, heldout_per_class=20, seed=0, clip_seconds=20.
             continue
         try:
             clip = render_clip(recipe, timeout)
-        except (RuntimeError, subprocess.TimeoutExpired, Exception) as exc:  # one bad piece must not stop the set
+        except Exception as exc:  # one bad piece or groove must not stop the whole set
             failed += 1
             log(f"[{k + 1}/{len(recipes)}] {recipe['id']} {recipe['group']}: skipped ({exc})")
             continue

@@ -89,3 +89,15 @@ def test_missing_weights_and_process_exit_code(tmp_path):
                           cwd=ROOT, capture_output=True, text=True, env=env)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "train" in proc.stderr
+
+
+def test_shipped_weights_load_with_the_generator_style_names(tmp_path, capsys):
+    shipped = os.path.join(ROOT, "assets", "weights", "classifier.npz")
+    if not os.path.isfile(shipped):
+        pytest.skip("assets/weights/classifier.npz not built")
+    rt = cr.ClassifierRuntime.load(shipped)
+    assert rt.style_names == ["ballet", "salsa", "pop"]
+    audio = _music(tmp_path / "song.wav", 9.0)
+    assert main(["classify", audio, "--json"]) == 0  # default weights path
+    out = json.loads(capsys.readouterr().out)
+    assert out["segments"][-1]["end"] == pytest.approx(9.0, abs=1e-3)
