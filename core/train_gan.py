@@ -32,6 +32,11 @@ L1_WEIGHT = 100.0
 CHECKPOINT = "checkpoint.pt"
 LOG = "log.jsonl"
 LIMB_NOISE_STD = 2.6 / 35.0  # ~1/35 of the pose size (box diagonal ~2.6 torso lengths)
+# Front-biased cameras. Side and back views (yaw 90, 180) make the same dance appear with
+# either left-right order; the L1 term then averages them into poses with zero shoulder
+# and hip width (measured: generated shoulder width 0.01 torso lengths, so the lifted
+# avatar stood side-on). The lifter reads generated poses as seen from the front.
+FRONT_YAWS = (0, 20, -20, 40, -40)
 
 
 def add_train_parser(sub):
@@ -49,6 +54,8 @@ def add_train_parser(sub):
     p.add_argument("--reconstruction", choices=["nearest", "paired"], default="nearest",
                    help="L1 term: to the nearest generated clip per real clip (default), or the paper's random pairing")
     p.add_argument("--l1-weight", type=float, default=L1_WEIGHT)
+    p.add_argument("--yaws", default=",".join(str(y) for y in FRONT_YAWS),
+                   help="virtual camera yaws in degrees from the dancer's facing, comma-separated (3D sources)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--cache", default=None, help="folder for the prepared-windows cache (default RUN/cache)")
@@ -303,11 +310,21 @@ def load_checkpoint(path):
         raise DanceError(f"cannot read checkpoint {path}: {exc}") from None
 
 
+def parse_yaws(text):
+    try:
+        yaws = tuple(float(y) for y in str(text).split(",") if y.strip())
+    except ValueError:
+        raise DanceError(f"--yaws must be comma-separated degrees, e.g. 0,20,-20; got '{text}'") from None
+    if not yaws:
+        raise DanceError("--yaws needs at least one angle")
+    return yaws
+
+
 def _load_data(args, cache_dir):
     from .data.dataset import build_motion_windows
 
     common = dict(styles=args.styles, fps=args.fps, normalisation=args.normalisation,
-                  seed=args.seed, stride=args.stride, cache_dir=cache_dir)
+                  seed=args.seed, stride=args.stride, cache_dir=cache_dir, yaws=parse_yaws(args.yaws))
     train = build_motion_windows(args.data, split="train", **common)
     val = build_motion_windows(args.data, split="val", **common)
     return train, val
@@ -329,7 +346,7 @@ def run(args):
         "seed": args.seed, "batch_size": args.batch_size, "windows_per_epoch": args.windows_per_epoch,
         "width": args.width, "normalisation": args.normalisation, "fps": args.fps, "stride": args.stride,
         "data": os.path.abspath(args.data), "styles": list(train.style_names),
-        "reconstruction": args.reconstruction, "l1_weight": args.l1_weight,
+        "reconstruction": args.reconstruction, "l1_weight": args.l1_weight, "yaws": list(parse_yaws(args.yaws)),
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))
