@@ -11,7 +11,11 @@ from torch import nn
 from .graph import LEVELS, K_PARTITIONS, sampling_mask
 from .skeleton import NUM_JOINTS
 
-ARCHITECTURE_VERSION = 1
+# 2: generator blocks add a learnable bias per node and channel after the graph conv.
+# The paper's graph is left-right symmetric and its sampling weights are per-node scalars,
+# so left and right joints could only differ by a scale of the same features; measured
+# here: after 14 epochs every generated joint had x ~ 0 (zero shoulder and hip width).
+ARCHITECTURE_VERSION = 2
 FRAMES_PER_STEP = 16
 WINDOW_FRAMES = 64  # the discriminator's (and training's) clip length
 LEAKY_SLOPE = 0.01
@@ -49,7 +53,7 @@ class STGCNBlock(nn.Module):
     conv, BN, residual, LeakyReLU. `padded=False` shortens time by kernel-1 (used by the
     discriminator); its residual is then a mean over the same temporal window."""
 
-    def __init__(self, c_in, c_out, num_nodes, kernel_t, padded=True, final_activation=True):
+    def __init__(self, c_in, c_out, num_nodes, kernel_t, padded=True, final_activation=True, node_bias=False):
         super().__init__()
         self.c_out = c_out
         self.kernel_t = kernel_t
@@ -57,6 +61,7 @@ class STGCNBlock(nn.Module):
         self.final_activation = final_activation
         self.register_buffer("A", _partitions(num_nodes))
         self.gcn = nn.Conv2d(c_in, c_out * K_PARTITIONS, kernel_size=1)
+        self.node_bias = nn.Parameter(torch.zeros(1, c_out, 1, num_nodes)) if node_bias else None
         self.bn1 = nn.BatchNorm2d(c_out)
         pad = (kernel_t - 1) // 2 if padded else 0
         self.tcn = nn.Conv2d(c_out, c_out, kernel_size=(kernel_t, 1), padding=(pad, 0))
@@ -71,6 +76,8 @@ class STGCNBlock(nn.Module):
         b, _, t, v = x.shape
         y = self.gcn(x).view(b, K_PARTITIONS, self.c_out, t, v)
         y = torch.einsum("bkctj,kij->bcti", y, self.A)
+        if self.node_bias is not None:
+            y = y + self.node_bias
         y = self.bn2(self.tcn(self.act(self.bn1(y))))
         res = x if self.residual is None else self.residual(x)
         if not self.padded and self.kernel_t > 1:
@@ -93,22 +100,22 @@ class Generator(nn.Module):
         self.width = width
         self.noise_channels = c(512)
         self.style_embedding = nn.Embedding(num_styles, c(512))
-        self.block1 = STGCNBlock(self.noise_channels + c(512), c(512), 1, 1)
+        self.block1 = STGCNBlock(self.noise_channels + c(512), c(512), 1, 1, node_bias=True)
         self.up1_3 = GraphSampling(1, 3)
-        self.block2 = STGCNBlock(c(512), c(256), 3, 1)
+        self.block2 = STGCNBlock(c(512), c(256), 3, 1, node_bias=True)
         self.tup1 = nn.ConvTranspose2d(c(256), c(256), kernel_size=(2, 1), stride=(2, 1))
-        self.block3 = STGCNBlock(c(256), c(128), 3, 1)
+        self.block3 = STGCNBlock(c(256), c(128), 3, 1, node_bias=True)
         self.drop3 = nn.Dropout(0.5)
         self.tup2 = nn.ConvTranspose2d(c(128), c(128), kernel_size=(2, 1), stride=(2, 1))
         self.up3_11 = GraphSampling(3, 11)
-        self.block4 = STGCNBlock(c(128), c(64), 11, 3)
+        self.block4 = STGCNBlock(c(128), c(64), 11, 3, node_bias=True)
         self.tup3 = nn.ConvTranspose2d(c(64), c(64), kernel_size=(2, 1), stride=(2, 1))
-        self.block5 = STGCNBlock(c(64), c(32), 11, 3)
+        self.block5 = STGCNBlock(c(64), c(32), 11, 3, node_bias=True)
         self.drop5 = nn.Dropout(0.5)
         self.tup4 = nn.ConvTranspose2d(c(32), c(32), kernel_size=(2, 1), stride=(2, 1))
         self.up11_25 = GraphSampling(11, 25)
-        self.block6 = STGCNBlock(c(32), c(16), 25, 7)
-        self.out = STGCNBlock(c(16), 2, 25, 7, final_activation=False)
+        self.block6 = STGCNBlock(c(32), c(16), 25, 7, node_bias=True)
+        self.out = STGCNBlock(c(16), 2, 25, 7, final_activation=False, node_bias=True)
 
     def forward(self, noise, step_styles):
         style = self.style_embedding(step_styles).permute(0, 2, 1)  # (B, E, T)

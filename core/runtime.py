@@ -13,7 +13,7 @@ from .graph import LEVELS, K_PARTITIONS, sampling_mask
 from .weights import check_shapes, load_weights
 
 KIND = "generator"
-SUPPORTED_VERSIONS = (1,)
+SUPPORTED_VERSIONS = (1, 2)  # 2 adds per-node biases (see core/models.py)
 FRAMES_PER_STEP = 16
 LEAKY_SLOPE = 0.01
 BN_EPS = 1e-5
@@ -50,12 +50,14 @@ def _bn_shapes(prefix, channels):
     return {f"{prefix}.{k}": (channels,) for k in ("weight", "bias", "running_mean", "running_var")}
 
 
-def expected_shapes(width, num_styles):
+def expected_shapes(width, num_styles, version=SUPPORTED_VERSIONS[-1]):
     shapes = {"style_embedding.weight": (num_styles, scaled(512, width))}
     for op in generator_plan(width):
         kind, name = op[0], op[1]
         if kind == "block":
-            _, _, c_in, c_out, _, kt, _ = op
+            _, _, c_in, c_out, nodes, kt, _ = op
+            if version >= 2:
+                shapes[f"{name}.node_bias"] = (1, c_out, 1, nodes)
             shapes[f"{name}.gcn.weight"] = (c_out * K_PARTITIONS, c_in, 1, 1)
             shapes[f"{name}.gcn.bias"] = (c_out * K_PARTITIONS,)
             shapes.update(_bn_shapes(f"{name}.bn1", c_out))
@@ -98,7 +100,8 @@ class GeneratorRuntime:
         except KeyError as exc:
             raise DanceError(f"{path}: generator metadata lacks {exc}") from None
         self.noise_channels = scaled(512, self.width)
-        check_shapes(path, arrays, expected_shapes(self.width, len(self.style_names)))
+        self.version = int(meta.get("architecture_version", 1))
+        check_shapes(path, arrays, expected_shapes(self.width, len(self.style_names), self.version))
         self.p = {k: np.asarray(v, dtype=np.float32) for k, v in arrays.items()}
         self.plan = generator_plan(self.width)
         self._partitions = {v: LEVELS[v].partitions() for v in (1, 3, 11, 25)}
@@ -115,11 +118,14 @@ class GeneratorRuntime:
         p = self.p
         self._bn = {}
         self._graph = {}
+        self._node_bias = {}
         self._mat = {}  # contiguous (in, out) matrices: BLAS needs unit strides to be fast
         contiguous = np.ascontiguousarray
         for op in self.plan:
             kind, name = op[0], op[1]
             if kind == "block":
+                if self.version >= 2:
+                    self._node_bias[name] = contiguous(p[f"{name}.node_bias"][0, :, 0, :].T)  # (V, C)
                 self._mat[f"{name}.gcn"] = contiguous(p[f"{name}.gcn.weight"][:, :, 0, 0].T)
                 tcn = p[f"{name}.tcn.weight"][:, :, :, 0]
                 self._mat[f"{name}.tcn"] = [contiguous(tcn[:, :, k].T) for k in range(tcn.shape[2])]
@@ -152,6 +158,8 @@ class GeneratorRuntime:
         y = _matmul(x, self._mat[f"{name}.gcn"]) + p[f"{name}.gcn.bias"]
         y = y.reshape(t, v, K_PARTITIONS, c_out)
         y = np.einsum("tjkc,kij->tic", y, self._partitions[nodes], optimize=True)
+        if self.version >= 2:
+            y = y + self._node_bias[name]
         y = _leaky(self._batchnorm(y, f"{name}.bn1"))
         pad = (kt - 1) // 2
         if pad:

@@ -7,7 +7,7 @@ import torch
 from core.errors import DanceError
 from core.export import export_generator, random_generator_weights
 from core.models import Generator, xavier_init
-from core.runtime import GeneratorRuntime
+from core.runtime import SUPPORTED_VERSIONS, GeneratorRuntime
 from core.weights import META_KEY, load_weights, save_weights
 
 
@@ -24,6 +24,8 @@ def randomised_generator(seed, width=1.0):
     for name, p in g.named_parameters():
         if name.endswith("weight") and name.startswith("up"):
             p.data.uniform_(0.2, 1.0)
+        if name.endswith("node_bias"):
+            p.data.uniform_(-0.5, 0.5)
     return g.eval()
 
 
@@ -53,10 +55,10 @@ def test_chunked_long_song_equals_one_pass(tmp_path):
 
 def test_round_trip_keeps_metadata_and_arrays(tmp_path):
     path = random_generator_weights(tmp_path / "g.npz", style_names=("ballet", "salsa", "pop"), seed=2)
-    arrays, meta = load_weights(path, "generator", (1,))
+    arrays, meta = load_weights(path, "generator", SUPPORTED_VERSIONS)
     assert meta["style_names"] == ["ballet", "salsa", "pop"]
     assert meta["fps"] == 24.0 and meta["normalisation"]["method"] == "root_window"
-    assert meta["architecture_version"] == 1
+    assert meta["architecture_version"] == 2
     with np.load(path, allow_pickle=False) as data:  # no pickles inside
         assert META_KEY in data.files
     rt = GeneratorRuntime.load(path)
@@ -64,7 +66,7 @@ def test_round_trip_keeps_metadata_and_arrays(tmp_path):
 
 
 def _rewrite(path, out, arrays_edit=None, meta_edit=None):
-    arrays, meta = load_weights(path, "generator", (1,))
+    arrays, meta = load_weights(path, "generator", SUPPORTED_VERSIONS)
     if arrays_edit:
         arrays_edit(arrays)
     if meta_edit:
