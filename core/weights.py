@@ -28,6 +28,9 @@ def save_weights(path, arrays, meta):
     os.close(fd)
     try:
         np.savez(tmp, **payload)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; weights are ordinary files
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
