@@ -177,11 +177,4 @@ def _object_mode(context):
 CLASSES = (DANCE_OT_load_music, DANCE_OT_add_avatar, DANCE_OT_generate)
 
 
-def register():
-    for cls in CLASSES:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(CLASSES):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(CLASSES)

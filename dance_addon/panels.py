@@ -44,11 +44,4 @@ class DANCE_PT_main(bpy.types.Panel):
 CLASSES = (DANCE_PT_main,)
 
 
-def register():
-    for cls in CLASSES:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(CLASSES):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(CLASSES)
