@@ -6,7 +6,11 @@ the decode stage runs the real decoder. Without trained generator weights an unt
 generator of the same architecture is exported to a temporary file (needs torch): the
 speed of a forward pass does not depend on the weights' values."""
 
+import importlib.util
 import os
+import re
+import subprocess
+import sys
 import tempfile
 import time
 
@@ -41,6 +45,43 @@ def _timed(rows, stage, fn, note=""):
     out = fn()
     rows.append((stage, time.perf_counter() - start, note))
     return out
+
+
+def _blender_script(name, *script_args, timeout=900):
+    """Run one of the repo's Blender benchmark scripts (bpy module) in its own process: core
+    itself never imports bpy. Returns its stdout, or None where it cannot run."""
+    script = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts", name)
+    if not os.path.isfile(script):
+        return None
+    proc = subprocess.run([sys.executable, script, *map(str, script_args)], capture_output=True, text=True,
+                          timeout=timeout)
+    return proc.stdout if proc.returncode == 0 else None
+
+
+def blender_rows(seconds, fps, weights):
+    """Keying (the add-on's own pipeline in Blender) and Workbench rendering, when bpy is installed."""
+    if importlib.util.find_spec("bpy") is None:
+        return [("keying / rendering", None, "skipped: bpy is not installed")]
+    rows = []
+    out = _blender_script("bench_addon.py", "--seconds", seconds, "--fps", int(fps), "--repeat", 1,
+                          "--weights", weights)
+    split = re.search(r"run 0: .*\[(.*)\]", out or "")
+    if split:
+        timings = dict((k, float(v)) for k, v in re.findall(r"(\w+) ([0-9.]+)", split.group(1)))
+        for stage in ("retarget", "key"):
+            if stage in timings:
+                rows.append((f"{stage} (in Blender)", timings[stage], "scripts/bench_addon.py, bpy module"))
+    else:
+        rows.append(("keying", None, "scripts/bench_addon.py did not run here"))
+    out = _blender_script("bench_render.py", "--engines", "WORKBENCH", "--frames", 24, "--weights", weights)
+    row = re.search(r"\|\s*WORKBENCH\s*\|\s*(\d+)\s*\|\s*([0-9.]+)\s*\|\s*([0-9.]+)\s*\|", out or "")
+    if row:
+        rows.append(("render (Workbench 640x360)", None,
+                     f"{float(row.group(3)):.2f} frames/s after a {float(row.group(2)):.1f} s first frame "
+                     f"({seconds * fps / max(float(row.group(3)), 1e-9):.0f} s for the whole song)"))
+    else:
+        rows.append(("render", None, "scripts/bench_render.py did not run here"))
+    return rows
 
 
 def run(args):
@@ -90,12 +131,7 @@ def run(args):
         smoothed = _timed(rows, "smooth", lambda: smooth_poses(dance.poses, args.fps), "smoothing spline")
         lengths = lifting.bone_lengths(lifting.DEFAULT_REST_JOINTS)
         _timed(rows, "lift", lambda: lifting.lift(smoothed, lengths, args.fps), "2D -> 3D, feet locked")
-    try:
-        import bpy  # noqa: F401
-    except ImportError:
-        rows.append(("keying / rendering", None, "skipped: bpy is not installed"))
-    else:
-        rows.append(("keying / rendering", None, "not timed here yet: run the add-on's own benchmark in Blender"))
+        rows.extend(blender_rows(args.seconds, args.fps, weights))
     frames = len(dance.poses)
     print(f"bench: {args.seconds:g} s song, {frames} frames at {args.fps:g} fps, {os.cpu_count()} CPU cores, "
           f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}")

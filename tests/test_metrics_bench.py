@@ -18,3 +18,17 @@ def test_bench_prints_a_table_of_stages(capsys):
 def test_bench_rejects_a_silly_length(capsys):
     assert main(["bench", "--seconds", "1"]) == 2
     assert "--seconds" in capsys.readouterr().err
+
+
+def test_bench_times_keying_and_rendering_when_bpy_is_installed(capsys):
+    pytest.importorskip("torch")
+    import importlib.util
+
+    if importlib.util.find_spec("bpy") is None:
+        pytest.skip("bpy is not installed")
+    assert main(["bench", "--seconds", "6"]) == 0
+    out = capsys.readouterr().out
+    key = next(line for line in out.splitlines() if line.startswith("| key (in Blender) |"))
+    assert float(key.split("|")[2]) > 0
+    render = next(line for line in out.splitlines() if line.startswith("| render (Workbench"))
+    assert "frames/s" in render
