@@ -9,6 +9,7 @@ import torch
 from torch import nn
 
 from .graph import LEVELS, K_PARTITIONS, sampling_mask
+from .runtime import scaled
 from .skeleton import NUM_JOINTS
 
 # 2: generator blocks add a learnable bias per node and channel after the graph conv.
@@ -84,10 +85,6 @@ class STGCNBlock(nn.Module):
             res = nn.functional.avg_pool2d(res, kernel_size=(self.kernel_t, 1), stride=1)
         y = y + res
         return self.act(y) if self.final_activation else y
-
-
-def scaled(channels, width):
-    return max(1, int(round(channels * width)))
 
 
 class Generator(nn.Module):

@@ -1,7 +1,17 @@
-"""Shared test fixtures: small audio files and random generator weights."""
+"""Shared test fixtures: a standing BODY_25 skeleton and small audio files."""
 
 import numpy as np
 import soundfile
+
+# Standing BODY_25 skeleton, Z up, metres, facing the camera (which looks along +Y);
+# the dancer's left is +X. Torso (neck to mid-hip) = 0.5 m.
+STANDING = np.array([
+    (0.0, -0.08, 1.60), (0.0, 0.0, 1.45), (-0.18, 0.0, 1.42), (-0.20, 0.0, 1.15), (-0.22, 0.0, 0.90),
+    (0.18, 0.0, 1.42), (0.20, 0.0, 1.15), (0.22, 0.0, 0.90), (0.0, 0.0, 0.95), (-0.10, 0.0, 0.95),
+    (-0.10, 0.0, 0.50), (-0.10, 0.0, 0.08), (0.10, 0.0, 0.95), (0.10, 0.0, 0.50), (0.10, 0.0, 0.08),
+    (-0.03, -0.07, 1.64), (0.03, -0.07, 1.64), (-0.07, 0.0, 1.62), (0.07, 0.0, 1.62), (0.12, -0.15, 0.0),
+    (0.16, -0.13, 0.0), (0.10, 0.03, 0.0), (-0.12, -0.15, 0.0), (-0.16, -0.13, 0.0), (-0.10, 0.03, 0.0),
+])
 
 
 def write_tone(path, seconds, rate=22050, freq=440.0, channels=1, fmt=None):

@@ -9,16 +9,8 @@ from core.metrics.feet import foot_skating_2d, foot_skating_3d, physical_foot_co
 from core.metrics.lifting_error import depth_flip_rate, mpjpe, pa_mpjpe, project_to_body_units
 from core.metrics.normalise import normalise_2d, resample, torso_length, windows
 from core.metrics.smoothness import bone_length_cv, high_frequency_ratio, mean_jerk
+from support import STANDING
 
-# Standing BODY_25 skeleton, Z up, metres, facing the camera (which looks along +Y);
-# the dancer's left is +X. Torso (neck to mid-hip) = 0.5 m.
-STANDING = np.array([
-    (0.0, -0.08, 1.60), (0.0, 0.0, 1.45), (-0.18, 0.0, 1.42), (-0.20, 0.0, 1.15), (-0.22, 0.0, 0.90),
-    (0.18, 0.0, 1.42), (0.20, 0.0, 1.15), (0.22, 0.0, 0.90), (0.0, 0.0, 0.95), (-0.10, 0.0, 0.95),
-    (-0.10, 0.0, 0.50), (-0.10, 0.0, 0.08), (0.10, 0.0, 0.95), (0.10, 0.0, 0.50), (0.10, 0.0, 0.08),
-    (-0.03, -0.07, 1.64), (0.03, -0.07, 1.64), (-0.07, 0.0, 1.62), (0.07, 0.0, 1.62), (0.12, -0.15, 0.0),
-    (0.16, -0.13, 0.0), (0.10, 0.03, 0.0), (-0.12, -0.15, 0.0), (-0.16, -0.13, 0.0), (-0.10, 0.03, 0.0),
-])
 LEFT_FOOT = [14, 19, 20, 21]
 FPS = 30.0
 

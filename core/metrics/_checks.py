@@ -27,3 +27,17 @@ def positive(value, name):
     if not np.isfinite(value) or value <= 0:
         raise DanceError(f"{name} must be a positive number, got {value}")
     return value
+
+
+def npz_arrays(path, required, what, hint):
+    """All arrays of an .npz file (no pickles), with one clear error for an unreadable file
+    or missing keys: `what` names the file kind, `hint` says how to make a good one."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError, EOFError) as exc:
+        raise DanceError(f"{path} is not a readable .npz {what} ({exc})") from None
+    missing = [k for k in required if k not in arrays]
+    if missing:
+        raise DanceError(f"{path} lacks {', '.join(missing)}: {hint}")
+    return arrays

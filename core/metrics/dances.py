@@ -8,6 +8,7 @@ import re
 import numpy as np
 
 from ..errors import DanceError
+from ._checks import npz_arrays
 from .normalise import resample, windows as cut_windows
 
 REQUIRED = ("poses", "fps", "styles", "style_names", "seed", "duration")
@@ -22,14 +23,7 @@ def music_key(path):
 
 
 def load_dance(path):
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError, EOFError) as exc:
-        raise DanceError(f"{path} is not a readable .npz dance ({exc})") from None
-    missing = [k for k in REQUIRED if k not in arrays]
-    if missing:
-        raise DanceError(f"{path} lacks {', '.join(missing)}: write dances with `python -m core generate`")
+    arrays = npz_arrays(path, REQUIRED, "dance", "write dances with `python -m core generate`")
     poses = arrays["poses"].astype(np.float64)
     if poses.ndim != 3 or poses.shape[1:] != (25, 2) or len(arrays["styles"]) != len(poses):
         raise DanceError(f"{path}: poses must be (frames, 25, 2) with a style per frame, got {poses.shape}")

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import DanceError
 from ..paths import ROOT
+from ._checks import npz_arrays
 from .normalise import windows as cut_windows
 
 WINDOW = 64
@@ -21,15 +22,8 @@ CACHE_DIR = os.path.join(ROOT, "runs", "metrics_cache")
 
 
 def load_windows_npz(path):
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError, EOFError) as exc:
-        raise DanceError(f"{path} is not a readable .npz file ({exc})") from None
-    missing = [k for k in ("windows", "styles", "style_names", "fps") if k not in arrays]
-    if missing:
-        raise DanceError(f"{path} lacks {', '.join(missing)}: a real-windows file needs windows (M, 64, 25, 2), "
-                         "styles (M,), style_names and fps")
+    arrays = npz_arrays(path, ("windows", "styles", "style_names", "fps"), "file",
+                        "a real-windows file needs windows (M, 64, 25, 2), styles (M,), style_names and fps")
     w = arrays["windows"]
     if w.ndim != 4 or w.shape[2:] != (25, 2) or len(arrays["styles"]) != len(w):
         raise DanceError(f"{path}: windows must be (M, frames, 25, 2) with one style id each, got {w.shape}")
