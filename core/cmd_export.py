@@ -19,7 +19,8 @@ def run(args):
         raise DanceError(f"--out must end in .npz: {args.out}")
     state = load_checkpoint(args.checkpoint)
     config = state["config"]
-    generator = Generator(len(state["style_names"]), width=config["width"])
+    version = 3 if any(k.endswith("node_gain") for k in state["G"]) else 2  # runs before v3 have no gains
+    generator = Generator(len(state["style_names"]), width=config["width"], version=version)
     generator.load_state_dict(state["G"])
     generator.eval()
     extra = {"trained": True, "epochs": int(state["epoch"]), "training": {k: config[k] for k in

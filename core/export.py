@@ -14,7 +14,7 @@ def generator_meta(generator, style_names, fps=24.0, normalisation=None, extra=N
         raise DanceError(f"{len(style_names)} style names for a generator with {generator.num_styles} styles")
     meta = {
         "kind": KIND,
-        "architecture_version": SUPPORTED_VERSIONS[-1],
+        "architecture_version": int(getattr(generator, "version", SUPPORTED_VERSIONS[-1])),
         "width": float(generator.width),
         "style_names": list(style_names),
         "fps": float(fps),

@@ -16,7 +16,16 @@ from .skeleton import NUM_JOINTS
 # The paper's graph is left-right symmetric and its sampling weights are per-node scalars,
 # so left and right joints could only differ by a scale of the same features; measured
 # here: after 14 epochs every generated joint had x ~ 0 (zero shoulder and hip width).
+# 3: the generator's up-sampling also learns a gain per output node and channel. With
+# scalar sampling weights every fine node starts from the same feature vector (1 -> 3
+# copies the root), so with v2 biases alone the noise could still only move mirrored
+# joints together: 47 epochs gave a neutral stance in every style (pose spread 0.2 vs 0.4
+# real) that a style classifier could not tell apart. A per-node gain lets the next
+# 1x1 convolution compute a different function of the noise for every joint. Measured: no
+# better than v2 within the 90-minute CPU budget (assets/models/generator.md), so v2 stays
+# the default and v3 is `train gan --architecture 3`.
 ARCHITECTURE_VERSION = 2
+ARCHITECTURE_VERSIONS = (2, 3)  # what the torch Generator builds
 FRAMES_PER_STEP = 16
 WINDOW_FRAMES = 64  # the discriminator's (and training's) clip length
 LEAKY_SLOPE = 0.01
@@ -31,7 +40,7 @@ class GraphSampling(nn.Module):
     with M the fixed 0/1 mask (same joint / 1-hop neighbour) and W learnable, shared over
     channels and time. Up-sampling goes coarse -> fine, down-sampling fine -> coarse."""
 
-    def __init__(self, nodes_in, nodes_out):
+    def __init__(self, nodes_in, nodes_out, channels=None):
         super().__init__()
         if nodes_out > nodes_in:
             mask = sampling_mask(nodes_out, nodes_in)  # (2, V_out, V_in)
@@ -41,12 +50,15 @@ class GraphSampling(nn.Module):
         self.register_buffer("mask", mask)
         count = mask.sum(dim=(0, 2), keepdim=True).clamp(min=1.0)
         self.weight = nn.Parameter(mask / count)  # starts as the mean of the covered nodes
+        # architecture v3 (generator only): a gain per output node and channel, starting at 1
+        self.node_gain = nn.Parameter(torch.ones(1, channels, 1, nodes_out)) if channels else None
 
     def matrix(self):
         return (self.weight * self.mask).sum(dim=0)  # (V_out, V_in)
 
     def forward(self, x):
-        return torch.einsum("bctj,ij->bcti", x, self.matrix())
+        y = torch.einsum("bctj,ij->bcti", x, self.matrix())
+        return y if self.node_gain is None else y * self.node_gain
 
 
 class STGCNBlock(nn.Module):
@@ -90,27 +102,31 @@ class STGCNBlock(nn.Module):
 class Generator(nn.Module):
     """GP noise (B, C_noise, T) + style id per latent step (B, T) -> poses (B, 16T, 25, 2)."""
 
-    def __init__(self, num_styles, width=1.0):
+    def __init__(self, num_styles, width=1.0, version=ARCHITECTURE_VERSION):
         super().__init__()
+        if version not in ARCHITECTURE_VERSIONS:
+            raise ValueError(f"the torch Generator builds architecture versions 2 and 3, not {version}")
         c = lambda n: scaled(n, width)  # noqa: E731
+        gain = (lambda ch: ch) if version >= 3 else (lambda ch: None)  # noqa: E731
         self.num_styles = num_styles
         self.width = width
+        self.version = version
         self.noise_channels = c(512)
         self.style_embedding = nn.Embedding(num_styles, c(512))
         self.block1 = STGCNBlock(self.noise_channels + c(512), c(512), 1, 1, node_bias=True)
-        self.up1_3 = GraphSampling(1, 3)
+        self.up1_3 = GraphSampling(1, 3, gain(c(512)))
         self.block2 = STGCNBlock(c(512), c(256), 3, 1, node_bias=True)
         self.tup1 = nn.ConvTranspose2d(c(256), c(256), kernel_size=(2, 1), stride=(2, 1))
         self.block3 = STGCNBlock(c(256), c(128), 3, 1, node_bias=True)
         self.drop3 = nn.Dropout(0.5)
         self.tup2 = nn.ConvTranspose2d(c(128), c(128), kernel_size=(2, 1), stride=(2, 1))
-        self.up3_11 = GraphSampling(3, 11)
+        self.up3_11 = GraphSampling(3, 11, gain(c(128)))
         self.block4 = STGCNBlock(c(128), c(64), 11, 3, node_bias=True)
         self.tup3 = nn.ConvTranspose2d(c(64), c(64), kernel_size=(2, 1), stride=(2, 1))
         self.block5 = STGCNBlock(c(64), c(32), 11, 3, node_bias=True)
         self.drop5 = nn.Dropout(0.5)
         self.tup4 = nn.ConvTranspose2d(c(32), c(32), kernel_size=(2, 1), stride=(2, 1))
-        self.up11_25 = GraphSampling(11, 25)
+        self.up11_25 = GraphSampling(11, 25, gain(c(32)))
         self.block6 = STGCNBlock(c(32), c(16), 25, 7, node_bias=True)
         self.out = STGCNBlock(c(16), 2, 25, 7, final_activation=False, node_bias=True)
 

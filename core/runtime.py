@@ -13,7 +13,7 @@ from .graph import LEVELS, K_PARTITIONS, sampling_mask
 from .weights import check_shapes, load_weights
 
 KIND = "generator"
-SUPPORTED_VERSIONS = (1, 2)  # 2 adds per-node biases (see core/models.py)
+SUPPORTED_VERSIONS = (1, 2, 3)  # 2 adds per-node biases, 3 per-node up-sampling gains (core/models.py)
 FRAMES_PER_STEP = 16
 LEAKY_SLOPE = 0.01
 BN_EPS = 1e-5
@@ -30,17 +30,17 @@ def generator_plan(width):
     c = lambda n: scaled(n, width)  # noqa: E731
     return [
         ("block", "block1", c(512) + c(512), c(512), 1, 1, True),
-        ("graph", "up1_3", 1, 3),
+        ("graph", "up1_3", 1, 3, c(512)),
         ("block", "block2", c(512), c(256), 3, 1, True),
         ("tup", "tup1", c(256)),
         ("block", "block3", c(256), c(128), 3, 1, True),
         ("tup", "tup2", c(128)),
-        ("graph", "up3_11", 3, 11),
+        ("graph", "up3_11", 3, 11, c(128)),
         ("block", "block4", c(128), c(64), 11, 3, True),
         ("tup", "tup3", c(64)),
         ("block", "block5", c(64), c(32), 11, 3, True),
         ("tup", "tup4", c(32)),
-        ("graph", "up11_25", 11, 25),
+        ("graph", "up11_25", 11, 25, c(32)),
         ("block", "block6", c(32), c(16), 25, 7, True),
         ("block", "out", c(16), 2, 25, 7, False),
     ]
@@ -69,8 +69,10 @@ def expected_shapes(width, num_styles, version=SUPPORTED_VERSIONS[-1]):
                 shapes[f"{name}.residual.0.bias"] = (c_out,)
                 shapes.update(_bn_shapes(f"{name}.residual.1", c_out))
         elif kind == "graph":
-            _, _, v_in, v_out = op
+            _, _, v_in, v_out, ch = op
             shapes[f"{name}.weight"] = (2, v_out, v_in)
+            if version >= 3:
+                shapes[f"{name}.node_gain"] = (1, ch, 1, v_out)
         elif kind == "tup":
             _, _, ch = op
             shapes[f"{name}.weight"] = (ch, ch, 2, 1)
@@ -119,6 +121,7 @@ class GeneratorRuntime:
         self._bn = {}
         self._graph = {}
         self._node_bias = {}
+        self._node_gain = {}
         self._mat = {}  # contiguous (in, out) matrices: BLAS needs unit strides to be fast
         contiguous = np.ascontiguousarray
         for op in self.plan:
@@ -141,7 +144,9 @@ class GeneratorRuntime:
                 w = p[f"{name}.weight"][:, :, :, 0]  # (in, out, 2)
                 self._mat[name] = [contiguous(w[:, :, 0]), contiguous(w[:, :, 1])]
             elif kind == "graph":
-                _, _, v_in, v_out = op
+                _, _, v_in, v_out, _ = op
+                if self.version >= 3:
+                    self._node_gain[name] = contiguous(p[f"{name}.node_gain"][0, :, 0, :].T)  # (V, C)
                 if v_out > v_in:
                     mask = sampling_mask(v_out, v_in)
                 else:
@@ -193,6 +198,8 @@ class GeneratorRuntime:
                 x = self._block(x, *op[1:])
             elif kind == "graph":
                 x = np.einsum("tjc,ij->tic", x, self._graph[name], optimize=True)
+                if self.version >= 3:
+                    x = x * self._node_gain[name]
             else:
                 x = self._temporal_up(x, name)
         return x  # (16T, 25, 2)

@@ -1,8 +1,8 @@
 """`python -m core train gan`: the paper's adversarial training, made reproducible.
 
 BCE adversarial loss + 100 x L1 to real clips of the same style, label smoothing
-(real targets U[0.7, 1.2], fake U[0, 0.3]), Adam for G (2e-3, betas 0.5/0.999), SGD for
-D (2e-4), one D step per G step, class-balanced sampling, GP-noise limb augmentation.
+(real targets U[0.7, 1.2], fake U[0, 0.3]), Adam for G (2e-3, betas 0.5/0.999), one D
+step per G step, class-balanced sampling, GP-noise limb augmentation.
 Every random draw derives from (seed, epoch), so a run resumed from its per-epoch
 checkpoint continues exactly as if it had never stopped. `torchrun` gives
 DistributedDataParallel (gloo on CPU, nccl on CUDA).
@@ -10,15 +10,22 @@ DistributedDataParallel (gloo on CPU, nccl on CUDA).
 The L1 term. The paper pairs each generated clip with a random real clip of its style
 ("paired"). Its minimiser ignores the noise: the per-style median clip, and with weight
 100 the generator collapses onto it (measured on CMU: generated pose spread across
-seeds 0.0005 vs 0.4 real, by epoch 5). "nearest" (default) instead pulls, for each
-real clip, only the generated clip of the same style closest to it (as in implicit
-maximum-likelihood estimation), so outputs are pushed to cover the real clips rather
-than their mean.
+seeds 0.0005 vs 0.4 real, by epoch 5). "nearest" (default) instead draws K noise
+candidates per real clip, generates them without gradients and trains only the one
+closest to that real clip (implicit maximum-likelihood estimation), so outputs are
+pushed to cover the real clips rather than their mean. K = 1 falls back to the
+nearest generated clip within the batch.
+
+The discriminator. The paper's SGD at 2e-4 barely learns against an L1-driven G (its
+loss stayed at 1.36-1.5, chance is 1.39, over 36 epochs), so the adversarial term did
+nothing; Adam 2e-4 is the default, `--d-optimizer sgd` the paper's.
 """
 
+import contextlib
 import json
 import math
 import os
+import shutil
 import sys
 import time
 
@@ -29,6 +36,7 @@ from .latent import sample_gp_noise
 from .skeleton import LIMBS
 
 L1_WEIGHT = 100.0
+CANDIDATES = 8  # noise samples searched per real clip by the "nearest" L1 term
 CHECKPOINT = "checkpoint.pt"
 LOG = "log.jsonl"
 LIMB_NOISE_STD = 2.6 / 35.0  # ~1/35 of the pose size (box diagonal ~2.6 torso lengths)
@@ -54,12 +62,22 @@ def add_train_parser(sub):
     p.add_argument("--reconstruction", choices=["nearest", "paired"], default="nearest",
                    help="L1 term: to the nearest generated clip per real clip (default), or the paper's random pairing")
     p.add_argument("--l1-weight", type=float, default=L1_WEIGHT)
+    p.add_argument("--candidates", type=int, default=CANDIDATES,
+                   help="nearest L1: noise samples tried per real clip, the closest one is trained (1 = "
+                        "nearest within the batch)")
+    p.add_argument("--d-optimizer", choices=["adam", "sgd"], default="adam",
+                   help="discriminator optimiser: Adam 2e-4 (default) or the paper's SGD 2e-4")
     p.add_argument("--yaws", default=",".join(str(y) for y in FRONT_YAWS),
                    help="virtual camera yaws in degrees from the dancer's facing, comma-separated (3D sources)")
+    p.add_argument("--architecture", type=int, choices=[2, 3], default=2,
+                   help="generator architecture: 2 (per-node biases, default) or 3 (also per-node up-sampling gains)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--cache", default=None, help="folder for the prepared-windows cache (default RUN/cache)")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
+    p.add_argument("--keep-every", type=int, default=0,
+                   help="also keep every Nth epoch's checkpoint as RUN/epochs/epN.pt, for choosing the epoch to "
+                        "ship on validation data (scripts/select_checkpoint.py); 0 keeps only the latest")
     p.add_argument("--resume", action="store_true", help="continue from RUN/checkpoint.pt")
     p.set_defaults(run=run)
 
@@ -67,8 +85,9 @@ def add_train_parser(sub):
 class Progress:
     """A one-line progress bar on stderr: epoch, step, losses, elapsed, estimate."""
 
-    def __init__(self, total_steps, enabled=True):
+    def __init__(self, total_steps, enabled=True, budget_seconds=None):
         self.total = total_steps
+        self.budget = budget_seconds  # --max-minutes: the run ends by then, whatever the epoch count
         self.start = time.time()
         self.enabled = enabled
         self._last = 0.0
@@ -82,6 +101,8 @@ class Progress:
         bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
         elapsed = now - self.start
         eta = elapsed / frac - elapsed if frac > 0 else float("nan")
+        if self.budget is not None:
+            eta = min(eta, max(0.0, self.budget - elapsed))
         text = " ".join(f"{k} {v:.3f}" for k, v in losses.items())
         sys.stderr.write(f"\repoch {epoch} [{bar}] {step}/{self.total} {text} {elapsed:.0f}s eta {eta:.0f}s ")
         if final:
@@ -140,12 +161,15 @@ class GanTrainer:
         self.rank = dist.get_rank() if dist else 0
         self.world = dist.get_world_size() if dist else 1
         torch.manual_seed(config["seed"])
-        self.G = Generator(len(style_names), width=config["width"]).to(self.device)
+        self.G = Generator(len(style_names), width=config["width"], version=config.get("architecture", 2)).to(self.device)
         self.D = Discriminator(len(style_names), width=config["width"]).to(self.device)
         xavier_init(self.G)
         xavier_init(self.D)
         self.g_opt = torch.optim.Adam(self.G.parameters(), lr=2e-3, betas=(0.5, 0.999))
-        self.d_opt = torch.optim.SGD(self.D.parameters(), lr=2e-4)
+        if config.get("d_optimizer", "sgd") == "adam":
+            self.d_opt = torch.optim.Adam(self.D.parameters(), lr=2e-4, betas=(0.5, 0.999))
+        else:
+            self.d_opt = torch.optim.SGD(self.D.parameters(), lr=2e-4)
         self.G_train, self.D_train = self.G, self.D
         if dist:
             from torch.nn.parallel import DistributedDataParallel as DDP
@@ -168,6 +192,10 @@ class GanTrainer:
         }
 
     def load_state(self, state):
+        saved = 3 if any(k.endswith("node_gain") for k in state["G"]) else 2
+        if saved != self.G.version:
+            raise DanceError(f"this checkpoint holds generator architecture {saved}, the run is set up for "
+                             f"{self.G.version}: resume with --architecture {saved}")
         self.G.load_state_dict(state["G"])
         self.D.load_state_dict(state["D"])
         self.g_opt.load_state_dict(state["g_opt"])
@@ -183,6 +211,10 @@ class GanTrainer:
         frame_styles = torch.from_numpy(real_styles).to(self.device)[:, None].expand(b, real.shape[1])
         step_styles = frame_styles[:, :: real.shape[1] // noise.shape[2]]
         noise = torch.from_numpy(noise).to(self.device)
+        paired_l1 = False
+        if noise.shape[0] > b:  # per-clip candidates: keep the one closest to its real clip
+            noise = self.closest_candidates(noise, real, step_styles)
+            paired_l1 = True
         real_target = torch.from_numpy(rng.uniform(0.7, 1.2, b).astype(np.float32)).to(self.device)
         fake_target = torch.from_numpy(rng.uniform(0.0, 0.3, b).astype(np.float32)).to(self.device)
 
@@ -195,7 +227,10 @@ class GanTrainer:
 
         self.g_opt.zero_grad(set_to_none=True)
         adv = bce(self.D_train(fake, frame_styles), torch.ones(b, device=self.device))
-        l1 = self.reconstruction(fake, real, frame_styles[:, 0])
+        if paired_l1:
+            l1 = (fake - real).abs().sum(dim=-1).mean()
+        else:
+            l1 = self.reconstruction(fake, real, frame_styles[:, 0])
         g_loss = adv + self.config.get("l1_weight", L1_WEIGHT) * l1
         g_loss.backward()
         self.g_opt.step()
@@ -205,6 +240,40 @@ class GanTrainer:
             raise DanceError(f"training diverged at epoch {self.epoch}: loss {bad[0]} is {losses[bad[0]]}; "
                              "lower the learning rate or check the data")
         return losses
+
+    @contextlib.contextmanager
+    def search_mode(self):
+        """Generator forward passes that neither train nor perturb it: dropout off,
+        batch norm on batch statistics but its running statistics left untouched."""
+        torch = self.torch
+        norms = [m for m in self.G.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+        drops = [m for m in self.G.modules() if isinstance(m, torch.nn.Dropout) and m.training]
+        saved = [(m.momentum, m.num_batches_tracked.clone()) for m in norms]
+        for m in norms:
+            m.momentum = 0.0
+        for m in drops:
+            m.eval()
+        try:
+            with torch.no_grad():
+                yield
+        finally:
+            for m, (momentum, tracked) in zip(norms, saved):
+                m.momentum = momentum
+                m.num_batches_tracked.copy_(tracked)
+            for m in drops:
+                m.train()
+
+    def closest_candidates(self, noise, real, step_styles):
+        """noise (B*K, C, T), K candidates per real clip -> (B, C, T): for each real clip the
+        candidate whose generated clip is closest to it (implicit maximum-likelihood
+        estimation)."""
+        torch = self.torch
+        b = real.shape[0]
+        k = noise.shape[0] // b
+        with self.search_mode():
+            cand = self.G(noise, step_styles.repeat_interleave(k, dim=0)).view(b, k, *real.shape[1:])
+            pick = (cand - real[:, None]).abs().sum(dim=-1).mean(dim=(2, 3)).argmin(dim=1)  # (B,)
+        return noise.view(b, k, *noise.shape[1:])[torch.arange(b, device=noise.device), pick]
 
     def reconstruction(self, fake, real, styles):
         """Mean L1 (paper: sum over x, y; mean over joints and frames) between real and
@@ -230,7 +299,9 @@ class GanTrainer:
             start = (s * self.world + self.rank) * cfg["batch_size"]
             batch = idx[start:start + cfg["batch_size"]]
             real = self.windows[batch] + limb_noise(step_rng, len(batch), frames)
-            noise = sample_gp_noise(frames // 16, self.G.noise_channels, rng=step_rng, batch=len(batch))
+            candidates = cfg.get("candidates", 1) if cfg.get("reconstruction", "nearest") == "nearest" else 1
+            noise = sample_gp_noise(frames // 16, self.G.noise_channels, rng=step_rng,
+                                    batch=len(batch) * max(1, candidates))
             yield real, self.styles[batch], noise, step_rng
         return steps
 
@@ -347,7 +418,10 @@ def run(args):
         "width": args.width, "normalisation": args.normalisation, "fps": args.fps, "stride": args.stride,
         "data": os.path.abspath(args.data), "styles": list(train.style_names),
         "reconstruction": args.reconstruction, "l1_weight": args.l1_weight, "yaws": list(parse_yaws(args.yaws)),
+        "candidates": args.candidates, "d_optimizer": args.d_optimizer, "architecture": args.architecture,
     }
+    if args.candidates < 1:
+        raise DanceError(f"--candidates must be 1 or more, got {args.candidates}")
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))
         device = f"cuda:{local}"
@@ -367,12 +441,16 @@ def run(args):
         print(f"training on {len(train.windows)} windows ({', '.join(train.style_names)}), "
               f"{len(val.windows)} validation windows, device {device}, world {trainer.world}", file=sys.stderr)
     start = time.time()
-    progress = Progress(args.epochs * trainer.steps_per_epoch(), enabled=rank == 0)
+    progress = Progress(args.epochs * trainer.steps_per_epoch(), enabled=rank == 0,
+                        budget_seconds=args.max_minutes * 60 if args.max_minutes else None)
     while trainer.epoch < args.epochs:
         t0 = time.time()
         losses = trainer.train_epoch(progress)
         if rank == 0:
-            save_checkpoint(trainer, args.out)
+            path = save_checkpoint(trainer, args.out)
+            if args.keep_every and trainer.epoch % args.keep_every == 0:
+                os.makedirs(os.path.join(args.out, "epochs"), exist_ok=True)
+                shutil.copyfile(path, os.path.join(args.out, "epochs", f"ep{trainer.epoch}.pt"))
             record = {"epoch": trainer.epoch, "seconds": round(time.time() - t0, 2), **losses}
             if trainer.epoch % 5 == 0 or trainer.epoch == args.epochs:
                 record["val"] = trainer.validate(val.windows, val.styles)

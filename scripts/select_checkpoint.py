@@ -3,7 +3,10 @@
 GAN losses say little about quality, and epochs differ a lot; this scores each saved
 checkpoint (RUN/epochs/epN.pt, copied while training) by how close its generated dances
 come to the held-out real windows, per style: mean joint speed, pose spread across clips,
-wrist height spread and shoulder width, each as |log(generated / real)|. Lower is better.
+wrist height spread and shoulder width, each as |log(generated / real)|, plus how well the
+styles are told apart: a style classifier (the metrics' ST-GCN one) trained on the
+training split's real windows labels the generated clips, and every style's miss rate
+counts 4 (12 for all three styles wrong, as much as every statistic off by e). Lower is better.
 
     .venv/bin/python scripts/select_checkpoint.py runs/gan_default [--seconds 8] [--seeds 4]
 """
@@ -35,17 +38,42 @@ def features(clips):
     return {"speed": float(speed), "spread": float(spread), "wrist_y_std": float(wrist), "shoulder_width": float(shoulders)}
 
 
-def real_features(run_dir):
+MISS_WEIGHT = 4.0
+
+
+def real_windows(run_dir, split):
     from core.data.dataset import build_motion_windows
 
     config = json.load(open(os.path.join(run_dir, "config.json")))
-    val = build_motion_windows(config["data"], split="val", fps=config["fps"], normalisation=config["normalisation"],
-                               seed=config["seed"], stride=config["stride"], yaws=tuple(config.get("yaws", (0,))),
-                               cache_dir=os.path.join(ROOT, "runs", "cache"))
+    return build_motion_windows(config["data"], split=split, fps=config["fps"], normalisation=config["normalisation"],
+                                seed=config["seed"], stride=config["stride"], yaws=tuple(config.get("yaws", (0,))),
+                                cache_dir=os.path.join(ROOT, "runs", "cache"))
+
+
+def real_features(val):
     return {name: features(val.windows[val.styles == s]) for s, name in enumerate(val.style_names)}
 
 
-def generated_features(weights, seconds, seeds):
+def style_judge(run_dir, val, seed=0, max_per_style=1500):
+    """The metrics' ST-GCN style classifier trained on (a class-balanced subsample of) the
+    training split; its accuracy on the validation split is printed as the ceiling."""
+    from core.metrics.stgcn_features import accuracy, train_classifier
+
+    train = real_windows(run_dir, "train")
+    rng = np.random.default_rng(seed)
+    pick = np.concatenate([rng.permutation(np.nonzero(train.styles == s)[0])[:max_per_style]
+                           for s in range(len(train.style_names))])
+    model = train_classifier(train.windows[pick], train.styles[pick], len(train.style_names), seed=seed, epochs=8)
+    balanced, per_style = accuracy(model, val.windows, val.styles)
+    print(f"style judge: trained on {len(pick)} real training windows; on the real validation windows "
+          f"balanced accuracy {balanced:.3f} (" + ", ".join(f"{val.style_names[s]} {a:.2f}" for s, a in per_style.items())
+          + ")")
+    return model
+
+
+def generated_features(weights, seconds, seeds, judge, style_names):
+    from core.metrics.stgcn_features import predict
+
     rt = GeneratorRuntime.load(weights)
     out = {}
     for name in rt.style_names:
@@ -53,11 +81,13 @@ def generated_features(weights, seconds, seeds):
         windows = np.concatenate([c[: len(c) // 64 * 64].reshape(-1, 64, 25, 2) for c in clips])
         windows = windows - windows[:, :1, 8:9]  # each window relative to its first mid-hip, like the real ones
         out[name] = features(windows)
+        out[name]["style_accuracy"] = float(np.mean(predict(judge, windows) == style_names.index(name)))
     return out
 
 
 def score(gen, real):
-    return float(sum(abs(np.log(max(gen[s][k], 1e-6) / real[s][k])) for s in real for k in real[s]))
+    stats = sum(abs(np.log(max(gen[s][k], 1e-6) / real[s][k])) for s in real for k in real[s])
+    return float(stats + MISS_WEIGHT * sum(1.0 - gen[s]["style_accuracy"] for s in real))
 
 
 def main():
@@ -69,7 +99,9 @@ def main():
     import torch  # noqa: F401  (export needs it)
     from core.cmd_export import run as export
 
-    real = real_features(args.run_dir)
+    val = real_windows(args.run_dir, "val")
+    real = real_features(val)
+    judge = style_judge(args.run_dir, val)
     print("real (validation):", json.dumps(real, indent=None))
     paths = sorted(glob.glob(os.path.join(args.run_dir, "epochs", "ep*.pt")),
                    key=lambda p: int(re.findall(r"\d+", os.path.basename(p))[0]))
@@ -78,10 +110,11 @@ def main():
         for path in paths:
             npz = os.path.join(tmp, "g.npz")
             export(argparse.Namespace(checkpoint=path, out=npz))
-            gen = generated_features(npz, args.seconds, args.seeds)
+            gen = generated_features(npz, args.seconds, args.seeds, judge, list(val.style_names))
             results.append((score(gen, real), path, gen))
             print(f"{os.path.basename(path)}: score {results[-1][0]:.2f} "
-                  + " ".join(f"{s}: speed {g['speed']:.3f} spread {g['spread']:.3f}" for s, g in gen.items()))
+                  + " ".join(f"{s}: speed {g['speed']:.3f} spread {g['spread']:.3f} style {g['style_accuracy']:.2f}"
+                           for s, g in gen.items()))
     best = min(results)
     print(f"best: {best[1]} (score {best[0]:.2f})")
 

@@ -4,7 +4,7 @@ import pytest
 from core.errors import DanceError
 from core.export import random_generator_weights
 from core.generate import generate_dance
-from core.runtime import GeneratorRuntime
+from core.runtime import SUPPORTED_VERSIONS, GeneratorRuntime
 from core.timeline import Segment, single_style
 
 
@@ -50,7 +50,7 @@ def test_bbox_trained_weights_are_mapped_back_to_body_units(tmp_path):
     from core.weights import load_weights, save_weights
 
     path = random_generator_weights(tmp_path / "g.npz", seed=4, width=0.5)
-    arrays, meta = load_weights(path, "generator", (1, 2))
+    arrays, meta = load_weights(path, "generator", SUPPORTED_VERSIONS)
     meta["normalisation"] = {"method": "bbox"}
     save_weights(tmp_path / "bbox.npz", arrays, meta)
     rt = GeneratorRuntime.load(tmp_path / "bbox.npz")

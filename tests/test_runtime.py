@@ -108,3 +108,23 @@ def test_mismatches_are_clear_errors(tmp_path):
         GeneratorRuntime.load(no_meta)
     with pytest.raises(DanceError, match="not found"):
         GeneratorRuntime.load(tmp_path / "missing.npz")
+
+
+def test_architecture_3_weights_match_torch(tmp_path):
+    import torch
+
+    from core.export import export_generator
+    from core.models import Generator
+
+    torch.manual_seed(0)
+    g = Generator(3, width=0.25, version=3).eval()
+    for name, p in g.named_parameters():  # gains away from 1, so a runtime ignoring them fails
+        if name.endswith("node_gain"):
+            p.data.uniform_(0.5, 1.5)
+    path = export_generator(g, tmp_path / "v3.npz", ["ballet", "salsa", "pop"])
+    rt = GeneratorRuntime.load(path)
+    assert rt.version == 3
+    noise = np.random.default_rng(0).standard_normal((rt.noise_channels, 4)).astype(np.float32)
+    with torch.no_grad():
+        want = g(torch.from_numpy(noise)[None], torch.zeros(1, 4, dtype=torch.long))[0].numpy()
+    assert np.abs(rt.forward(noise, np.zeros(4, dtype=np.int64)) - want).max() < 1e-4

@@ -1,3 +1,4 @@
+import json
 import os
 import socket
 import subprocess
@@ -8,6 +9,8 @@ import pytest
 import torch
 
 from core.train_gan import GanTrainer, balanced_indices, load_checkpoint, save_checkpoint
+
+from support import STANDING
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -101,3 +104,87 @@ def test_nearest_reconstruction_rewards_covering_the_real_clips_not_their_mean()
     assert trainer.reconstruction(covering, real, torch.tensor([0, 1, 0, 1, 0, 1])) > 0.1
     paired = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, reconstruction="paired"))
     assert paired.reconstruction(covering, real, same) > paired.reconstruction(collapsed, real, same)
+
+
+def test_candidate_search_picks_the_closest_sample_and_leaves_the_generator_untouched():
+    from core.latent import sample_gp_noise
+
+    torch.set_num_threads(1)
+    windows, styles = tiny_data()
+    trainer = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, candidates=5))
+    trainer.G.train()
+    noise = torch.from_numpy(sample_gp_noise(4, trainer.G.noise_channels, rng=np.random.default_rng(0), batch=2 * 5))
+    step_styles = torch.tensor([[0] * 4, [2] * 4])
+    before = {k: v.clone() for k, v in trainer.G.state_dict().items()}
+    with trainer.search_mode():
+        clips = trainer.G(noise, step_styles.repeat_interleave(5, dim=0)).view(2, 5, 64, 25, 2)
+    real = torch.stack([clips[0, 3], clips[1, 1]]) + 1e-4  # close to candidates 3 and 1
+    picked = trainer.closest_candidates(noise, real, step_styles)
+    assert torch.equal(picked, noise.view(2, 5, *noise.shape[1:])[torch.tensor([0, 1]), torch.tensor([3, 1])])
+    for k, v in trainer.G.state_dict().items():  # no running statistic moved
+        assert torch.equal(v, before[k]), k
+    assert all(m.training for m in trainer.G.modules() if isinstance(m, torch.nn.Dropout))  # dropout back on
+
+
+def test_training_with_candidates_lowers_the_l1_term_and_resumes_identically(tmp_path):
+    torch.set_num_threads(1)
+    windows, styles = tiny_data(2)
+    config = dict(CONFIG, windows_per_epoch=16, candidates=4, d_optimizer="adam")
+    trainer = GanTrainer(windows, styles, ["a", "b", "c"], config)
+    assert isinstance(trainer.d_opt, torch.optim.Adam)
+    first = trainer.train_epoch()["l1"]
+    save_checkpoint(trainer, tmp_path)
+    for _ in range(4):
+        last = trainer.train_epoch()["l1"]
+    assert last < 0.85 * first
+    resumed = GanTrainer(windows, styles, ["a", "b", "c"], config)
+    resumed.load_state(load_checkpoint(str(tmp_path)))
+    for _ in range(4):
+        resumed.train_epoch()
+    for a, b in zip(trainer.G.state_dict().values(), resumed.G.state_dict().values()):
+        assert torch.equal(a, b)
+
+
+def _paper_layout_dataset(root, clips_per_style=3, frames=120):
+    """The original dataset's layout: <root>/<style>/<clip>/data/<frame>.npy, 15 fps, y down."""
+    rng = np.random.default_rng(0)
+    for s, style in enumerate(["ballet", "michael", "salsa"]):
+        for c in range(clips_per_style):
+            folder = root / style / f"clip{c}" / "data"
+            folder.mkdir(parents=True)
+            phase = rng.uniform(0, 6)
+            for f in range(frames):
+                pose = np.stack([300.0 + 200.0 * STANDING[:, 0], 400.0 - 200.0 * STANDING[:, 2]], -1)  # pixels, y down
+                pose[4, 0] += 40.0 * np.sin(0.2 * (s + 1) * f + phase)  # each style waves its own way
+                np.save(folder / f"{f:05d}.npy", pose.astype(np.float32))
+
+
+def test_train_gan_command_keeps_epochs_logs_and_resumes(tmp_path):
+    _paper_layout_dataset(tmp_path / "data")
+    out = tmp_path / "run"
+    base = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path / "data"), "--out", str(out),
+            "--batch-size", "4", "--windows-per-epoch", "8", "--width", "0.25", "--threads", "1",
+            "--candidates", "2", "--keep-every", "1"]
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT)
+    r = subprocess.run(base + ["--epochs", "1"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    again = subprocess.run(base + ["--epochs", "2"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert again.returncode != 0 and "--resume" in again.stderr and "Traceback" not in again.stderr
+    r = subprocess.run(base + ["--epochs", "2", "--resume"], cwd=ROOT, env=env, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert sorted(os.listdir(out / "epochs")) == ["ep1.pt", "ep2.pt"]
+    log = [json.loads(line) for line in open(out / "log.jsonl")]
+    assert [rec["epoch"] for rec in log] == [1, 2] and "val" in log[-1]
+    assert load_checkpoint(str(out / "epochs" / "ep1.pt"))["epoch"] == 1
+    assert load_checkpoint(str(out))["config"]["styles"] == ["ballet", "michael", "salsa"]
+
+
+def test_resuming_with_another_architecture_is_a_clear_error():
+    from core.errors import DanceError
+
+    windows, styles = tiny_data()
+    v3 = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, architecture=3))
+    assert any(name.endswith("node_gain") for name in v3.G.state_dict())
+    with pytest.raises(DanceError, match="architecture 3.*--architecture 3"):
+        GanTrainer(windows, styles, ["a", "b", "c"], CONFIG).load_state(v3.state())

@@ -78,7 +78,7 @@ class MotionWindows:
     def save(self, path):
         meta = {"style_names": list(self.style_names), "normalisation": self.normalisation, "fps": self.fps,
                 "window": self.window, "info": self.info, "cache_version": CACHE_VERSION}
-        tmp = path + ".tmp.npz"
+        tmp = f"{path}.{os.getpid()}.tmp.npz"  # runs sharing a cache folder may build it at once
         np.savez(tmp, windows=self.windows, styles=self.styles, clip_ids=self.clip_ids, params=self.params,
                  views=self.views, mirrored=self.mirrored, starts=self.starts, is_val=self.is_val,
                  meta=np.array(json.dumps(meta)))

@@ -69,7 +69,7 @@ def load_mocap_folder(folder, fps, stride=32, progress=print):
         parts["groups"].append(np.array([cmu.split_group(trial)] * len(w2), dtype="U32"))
     out = {key: np.concatenate(v) for key, v in parts.items()}
     os.makedirs(CACHE_DIR, exist_ok=True)
-    tmp = cache + ".tmp.npz"
+    tmp = f"{cache}.{os.getpid()}.tmp.npz"  # evaluations sharing the cache may build it at once
     np.savez(tmp, style_names=np.array(style_names), fps=np.float64(fps), **out)
     os.replace(tmp, cache)
     out.update(style_names=style_names, fps=float(fps), source=os.path.abspath(folder))
