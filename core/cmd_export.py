@@ -12,15 +12,14 @@ def add_parser(sub):
 
 def run(args):
     from .export import export_generator
-    from .models import Generator
+    from .models import Generator, architecture_of
     from .train_gan import load_checkpoint
 
     if not args.out.endswith(".npz"):
         raise DanceError(f"--out must end in .npz: {args.out}")
     state = load_checkpoint(args.checkpoint)
     config = state["config"]
-    version = 3 if any(k.endswith("node_gain") for k in state["G"]) else 2  # runs before v3 have no gains
-    generator = Generator(len(state["style_names"]), width=config["width"], version=version)
+    generator = Generator(len(state["style_names"]), width=config["width"], version=architecture_of(state["G"]))
     generator.load_state_dict(state["G"])
     generator.eval()
     extra = {"trained": True, "epochs": int(state["epoch"]), "training": {k: config[k] for k in

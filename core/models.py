@@ -105,7 +105,7 @@ class Generator(nn.Module):
     def __init__(self, num_styles, width=1.0, version=ARCHITECTURE_VERSION):
         super().__init__()
         if version not in ARCHITECTURE_VERSIONS:
-            raise ValueError(f"the torch Generator builds architecture versions 2 and 3, not {version}")
+            raise ValueError(f"the torch Generator builds architecture versions {ARCHITECTURE_VERSIONS}, not {version}")
         c = lambda n: scaled(n, width)  # noqa: E731
         gain = (lambda ch: ch) if version >= 3 else (lambda ch: None)  # noqa: E731
         self.num_styles = num_styles
@@ -177,6 +177,11 @@ class Discriminator(nn.Module):
         x = self.drop5(self.block5(self.down11_3(x)))
         x = self.down3_1(self.block6(x))  # (B, 1, 1, 1)
         return x.flatten()
+
+
+def architecture_of(generator_state):
+    """The architecture version of a Generator state dict (v3 is the one with gains)."""
+    return 3 if any(name.endswith("node_gain") for name in generator_state) else 2
 
 
 def xavier_init(module):

@@ -192,7 +192,9 @@ class GanTrainer:
         }
 
     def load_state(self, state):
-        saved = 3 if any(k.endswith("node_gain") for k in state["G"]) else 2
+        from .models import architecture_of
+
+        saved = architecture_of(state["G"])
         if saved != self.G.version:
             raise DanceError(f"this checkpoint holds generator architecture {saved}, the run is set up for "
                              f"{self.G.version}: resume with --architecture {saved}")
@@ -211,10 +213,9 @@ class GanTrainer:
         frame_styles = torch.from_numpy(real_styles).to(self.device)[:, None].expand(b, real.shape[1])
         step_styles = frame_styles[:, :: real.shape[1] // noise.shape[2]]
         noise = torch.from_numpy(noise).to(self.device)
-        paired_l1 = False
-        if noise.shape[0] > b:  # per-clip candidates: keep the one closest to its real clip
+        matched = noise.shape[0] > b  # per-clip candidates: keep the one closest to its real clip
+        if matched:
             noise = self.closest_candidates(noise, real, step_styles)
-            paired_l1 = True
         real_target = torch.from_numpy(rng.uniform(0.7, 1.2, b).astype(np.float32)).to(self.device)
         fake_target = torch.from_numpy(rng.uniform(0.0, 0.3, b).astype(np.float32)).to(self.device)
 
@@ -227,10 +228,7 @@ class GanTrainer:
 
         self.g_opt.zero_grad(set_to_none=True)
         adv = bce(self.D_train(fake, frame_styles), torch.ones(b, device=self.device))
-        if paired_l1:
-            l1 = (fake - real).abs().sum(dim=-1).mean()
-        else:
-            l1 = self.reconstruction(fake, real, frame_styles[:, 0])
+        l1 = self.reconstruction(fake, real, frame_styles[:, 0], matched)
         g_loss = adv + self.config.get("l1_weight", L1_WEIGHT) * l1
         g_loss.backward()
         self.g_opt.step()
@@ -275,10 +273,11 @@ class GanTrainer:
             pick = (cand - real[:, None]).abs().sum(dim=-1).mean(dim=(2, 3)).argmin(dim=1)  # (B,)
         return noise.view(b, k, *noise.shape[1:])[torch.arange(b, device=noise.device), pick]
 
-    def reconstruction(self, fake, real, styles):
+    def reconstruction(self, fake, real, styles, matched=False):
         """Mean L1 (paper: sum over x, y; mean over joints and frames) between real and
-        generated clips, paired at random or by nearest neighbour within a style."""
-        if self.config.get("reconstruction", "nearest") == "paired":
+        generated clips, paired at random or by nearest neighbour within a style.
+        `matched`: fake[i] was already chosen for real[i] by the candidate search."""
+        if matched or self.config.get("reconstruction", "nearest") == "paired":
             return (fake - real).abs().sum(dim=-1).mean()
         b = fake.shape[0]
         dist = (real[:, None] - fake[None, :]).abs().sum(dim=-1).mean(dim=(2, 3))  # (real, fake)
@@ -294,12 +293,12 @@ class GanTrainer:
         idx = balanced_indices(rng, self.styles, len(self.style_names), count)
         steps = len(idx) // (cfg["batch_size"] * self.world)
         frames = self.windows.shape[1]
+        candidates = cfg.get("candidates", 1) if cfg.get("reconstruction", "nearest") == "nearest" else 1
         for s in range(steps):
             step_rng = np.random.default_rng([cfg["seed"], epoch, s, self.rank])
             start = (s * self.world + self.rank) * cfg["batch_size"]
             batch = idx[start:start + cfg["batch_size"]]
             real = self.windows[batch] + limb_noise(step_rng, len(batch), frames)
-            candidates = cfg.get("candidates", 1) if cfg.get("reconstruction", "nearest") == "nearest" else 1
             noise = sample_gp_noise(frames // 16, self.G.noise_channels, rng=step_rng,
                                     batch=len(batch) * max(1, candidates))
             yield real, self.styles[batch], noise, step_rng
@@ -406,6 +405,8 @@ def run(args):
 
     if args.threads:
         torch.set_num_threads(args.threads)
+    if args.candidates < 1:
+        raise DanceError(f"--candidates must be 1 or more, got {args.candidates}")
     dist = _distributed()
     rank = dist.get_rank() if dist else 0
     os.makedirs(args.out, exist_ok=True)
@@ -420,8 +421,6 @@ def run(args):
         "reconstruction": args.reconstruction, "l1_weight": args.l1_weight, "yaws": list(parse_yaws(args.yaws)),
         "candidates": args.candidates, "d_optimizer": args.d_optimizer, "architecture": args.architecture,
     }
-    if args.candidates < 1:
-        raise DanceError(f"--candidates must be 1 or more, got {args.candidates}")
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))
         device = f"cuda:{local}"
