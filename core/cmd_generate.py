@@ -1,8 +1,8 @@
 """`python -m core generate AUDIO --out OUT.npz [--weights W] [--seed N] [--style auto|NAME] [--fps F]`"""
 
 import os
-import tempfile
 
+from .atomic import write_atomically
 from .audio import decode_audio
 from .errors import DanceError
 from .generate import DEFAULT_FPS, generate_dance
@@ -67,15 +67,7 @@ def run(args):
     samples, rate = decode_audio(args.audio, ANALYSIS_RATE)
     segments, _ = style_segments(args.style, samples, rate, runtime)
     dance = generate_dance(runtime, len(samples) / float(rate), args.seed, segments, fps=args.fps)
-    directory = os.path.dirname(os.path.abspath(args.out))
-    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=directory)
-    os.close(fd)
-    try:
-        dance.save(tmp)
-        os.replace(tmp, args.out)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    write_atomically(args.out, dance.save)
     names = ", ".join(f"{s.style} {s.start:.1f}-{s.end:.1f}s" for s in segments)
     print(f"wrote {args.out}: {len(dance.poses)} frames at {dance.fps:g} fps, seed {dance.seed}, styles: {names}")
     return 0

@@ -19,6 +19,12 @@ nearest generated clip within the batch.
 The discriminator. The paper's SGD at 2e-4 barely learns against an L1-driven G (its
 loss stayed at 1.36-1.5, chance is 1.39, over 36 epochs), so the adversarial term did
 nothing; Adam 2e-4 is the default, `--d-optimizer sgd` the paper's.
+
+The style term (`--style-weight W`, not in the paper). A frozen classifier of real motion
+(core.style_judge, trained on the training split when the run starts, saved in every
+checkpoint) labels each generated clip; W x its cross-entropy against the clip's style is
+added to the generator loss, because the conditional discriminator alone let one style's
+dances look like another's.
 """
 
 import contextlib
@@ -31,6 +37,7 @@ import time
 
 import numpy as np
 
+from .atomic import write_atomically
 from .errors import DanceError
 from .latent import sample_gp_noise
 from .skeleton import LIMBS
@@ -71,6 +78,9 @@ def add_train_parser(sub):
                    help="virtual camera yaws in degrees from the dancer's facing, comma-separated (3D sources)")
     p.add_argument("--architecture", type=int, choices=[2, 3], default=2,
                    help="generator architecture: 2 (per-node biases, default) or 3 (also per-node up-sampling gains)")
+    p.add_argument("--style-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: cross-entropy of a frozen style classifier (trained "
+                        "on the training split at the start of the run) on generated clips; 0 = off, the paper")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--cache", default=None, help="folder for the prepared-windows cache (default RUN/cache)")
@@ -85,16 +95,20 @@ def add_train_parser(sub):
 class Progress:
     """A one-line progress bar on stderr: epoch, step, losses, elapsed, estimate."""
 
-    def __init__(self, total_steps, enabled=True, budget_seconds=None):
+    def __init__(self, total_steps, enabled=True, budget_seconds=None, stream=None):
         self.total = total_steps
         self.budget = budget_seconds  # --max-minutes: the run ends by then, whatever the epoch count
         self.start = time.time()
         self.enabled = enabled
+        self.stream = stream or sys.stderr
+        # a terminal gets one line redrawn twice a second; a log file a new line a minute
+        self.interactive = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.every = 0.5 if self.interactive else 60.0
         self._last = 0.0
 
     def update(self, epoch, step, losses, final=False):
         now = time.time()
-        if not self.enabled or (not final and now - self._last < 0.5):
+        if not self.enabled or (not final and now - self._last < self.every):
             return
         self._last = now
         frac = step / max(1, self.total)
@@ -104,10 +118,12 @@ class Progress:
         if self.budget is not None:
             eta = min(eta, max(0.0, self.budget - elapsed))
         text = " ".join(f"{k} {v:.3f}" for k, v in losses.items())
-        sys.stderr.write(f"\repoch {epoch} [{bar}] {step}/{self.total} {text} {elapsed:.0f}s eta {eta:.0f}s ")
-        if final:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+        line = f"epoch {epoch} [{bar}] {step}/{self.total} {text} {elapsed:.0f}s eta {eta:.0f}s"
+        if self.interactive:
+            self.stream.write(f"\r{line} " + ("\n" if final else ""))
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
 
 
 def limb_noise(rng, batch, frames):
@@ -171,6 +187,7 @@ class GanTrainer:
         else:
             self.d_opt = torch.optim.SGD(self.D.parameters(), lr=2e-4)
         self.G_train, self.D_train = self.G, self.D
+        self.judge = None  # the frozen style judge of --style-weight, trained by train_style_judge()
         if dist:
             from torch.nn.parallel import DistributedDataParallel as DDP
 
@@ -189,6 +206,7 @@ class GanTrainer:
             "d_opt": self.d_opt.state_dict(),
             "config": self.config,
             "style_names": self.style_names,
+            **({"judge": self.judge.state_dict()} if self.judge is not None else {}),
         }
 
     def load_state(self, state):
@@ -203,6 +221,23 @@ class GanTrainer:
         self.g_opt.load_state_dict(state["g_opt"])
         self.d_opt.load_state_dict(state["d_opt"])
         self.epoch = int(state["epoch"])
+        if self.config.get("style_weight", 0.0) > 0:
+            from .style_judge import build_judge, freeze
+
+            if "judge" not in state:
+                raise DanceError("this checkpoint was trained without --style-weight: resume without it")
+            judge = build_judge(len(self.style_names))
+            judge.load_state_dict(state["judge"])
+            self.judge = freeze(judge).to(self.device)
+
+    def train_style_judge(self, log=None):
+        """Train the frozen style judge on this run's training windows (seeded; once per run,
+        it is saved with every checkpoint)."""
+        from .style_judge import train_judge
+
+        self.judge = train_judge(self.windows, self.styles, len(self.style_names), seed=self.config["seed"],
+                                 augment=limb_noise, log=log).to(self.device)
+        return self.judge
 
     # -- one step --------------------------------------------------------------
     def step(self, real, real_styles, noise, rng):
@@ -230,9 +265,13 @@ class GanTrainer:
         adv = bce(self.D_train(fake, frame_styles), torch.ones(b, device=self.device))
         l1 = self.reconstruction(fake, real, frame_styles[:, 0], matched)
         g_loss = adv + self.config.get("l1_weight", L1_WEIGHT) * l1
+        losses = {"d": d_loss.item(), "g_adv": adv.item(), "l1": l1.item()}
+        if self.judge is not None:
+            style = torch.nn.functional.cross_entropy(self.judge(fake), frame_styles[:, 0])
+            g_loss = g_loss + self.config["style_weight"] * style
+            losses["style"] = style.item()
         g_loss.backward()
         self.g_opt.step()
-        losses = {"d": d_loss.item(), "g_adv": adv.item(), "l1": l1.item()}
         bad = [k for k, v in losses.items() if not math.isfinite(v)]
         if bad:
             raise DanceError(f"training diverged at epoch {self.epoch}: loss {bad[0]} is {losses[bad[0]]}; "
@@ -358,11 +397,8 @@ class GanTrainer:
 
 
 def save_checkpoint(trainer, run_dir):
-    path = os.path.join(run_dir, CHECKPOINT)
-    tmp = path + ".tmp"
-    trainer.torch.save(trainer.state(), tmp)
-    os.replace(tmp, path)
-    return path
+    state = trainer.state()
+    return write_atomically(os.path.join(run_dir, CHECKPOINT), lambda tmp: trainer.torch.save(state, tmp))
 
 
 def load_checkpoint(path):
@@ -400,11 +436,30 @@ def _load_data(args, cache_dir):
     return train, val
 
 
+def _prepare_style_judge(trainer, val, run_dir, rank):
+    """Train the run's style judge (every rank the same, seeded) and log its recall on the
+    validation windows: the most the style loss can teach."""
+    from .style_judge import judge_accuracy
+
+    say = (lambda text: print(text, file=sys.stderr)) if rank == 0 else None
+    trainer.train_style_judge(log=say)
+    if rank != 0 or not len(val.windows):
+        return
+    recall = judge_accuracy(trainer.judge.cpu(), val.windows, val.styles)
+    trainer.judge.to(trainer.device)
+    named = {val.style_names[s]: round(r, 3) for s, r in recall.items()}
+    print(f"style judge recall on the validation windows: {named}", file=sys.stderr)
+    with open(os.path.join(run_dir, LOG), "a") as f:
+        f.write(json.dumps({"style_judge_val_recall": named}) + "\n")
+
+
 def run(args):
     import torch
 
     if args.threads:
         torch.set_num_threads(args.threads)
+    if args.style_weight < 0:
+        raise DanceError(f"--style-weight must be 0 (off) or positive, got {args.style_weight}")
     if args.candidates < 1:
         raise DanceError(f"--candidates must be 1 or more, got {args.candidates}")
     dist = _distributed()
@@ -420,6 +475,7 @@ def run(args):
         "data": os.path.abspath(args.data), "styles": list(train.style_names),
         "reconstruction": args.reconstruction, "l1_weight": args.l1_weight, "yaws": list(parse_yaws(args.yaws)),
         "candidates": args.candidates, "d_optimizer": args.d_optimizer, "architecture": args.architecture,
+        "style_weight": args.style_weight,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))
@@ -430,8 +486,9 @@ def run(args):
     trainer = GanTrainer(train.windows, train.styles, train.style_names, config, device=device, dist=dist)
     if args.resume:
         state = load_checkpoint(ckpt_path)
-        if state["config"] != config:
-            diff = sorted(k for k in config if state["config"].get(k) != config[k])
+        saved = {"style_weight": 0.0, **state["config"]}  # runs from before --style-weight
+        if saved != config:
+            diff = sorted(k for k in config if saved.get(k) != config[k])
             raise DanceError(f"--resume with different settings than the run in {args.out}: {', '.join(diff)}")
         trainer.load_state(state)
     if rank == 0:
@@ -439,6 +496,8 @@ def run(args):
             json.dump(config, f, indent=2)
         print(f"training on {len(train.windows)} windows ({', '.join(train.style_names)}), "
               f"{len(val.windows)} validation windows, device {device}, world {trainer.world}", file=sys.stderr)
+    if args.style_weight > 0 and not args.resume:
+        _prepare_style_judge(trainer, val, args.out, rank)
     start = time.time()
     progress = Progress(args.epochs * trainer.steps_per_epoch(), enabled=rank == 0,
                         budget_seconds=args.max_minutes * 60 if args.max_minutes else None)

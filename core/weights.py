@@ -3,10 +3,10 @@ metadata entry. Every model kind (generator, classifier, ...) uses this format."
 
 import json
 import os
-import tempfile
 
 import numpy as np
 
+from .atomic import write_atomically
 from .errors import DanceError
 
 META_KEY = "__meta__"
@@ -22,20 +22,7 @@ def save_weights(path, arrays, meta):
     if META_KEY in payload:
         raise ValueError(f"'{META_KEY}' is reserved")
     payload[META_KEY] = np.array(json.dumps(meta, sort_keys=True))
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=directory)
-    os.close(fd)
-    try:
-        np.savez(tmp, **payload)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; weights are ordinary files
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    write_atomically(path, lambda tmp: np.savez(tmp, **payload))
 
 
 def load_weights(path, kind, supported_versions):

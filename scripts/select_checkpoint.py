@@ -8,7 +8,11 @@ styles are told apart: a style classifier (the metrics' ST-GCN one) trained on t
 training split's real windows labels the generated clips, and every style's miss rate
 counts 4 (12 for all three styles wrong, as much as every statistic off by e). Lower is better.
 
-    .venv/bin/python scripts/select_checkpoint.py runs/gan_default [--seconds 8] [--seeds 4]
+    .venv/bin/python scripts/select_checkpoint.py runs/gan_default [--seconds 8] [--seeds 4] [--top 8 --top-seeds 16]
+
+With 4 seeds a style's recognition is counted on 12 windows, so scores are noisy; the
+`--top` best epochs are scored again with `--top-seeds` seeds (other seeds than the first
+pass, so a lucky first draw does not count twice) and the best of that second pass wins.
 """
 
 import argparse
@@ -72,12 +76,13 @@ def style_judge(run_dir, val, seed=0, max_per_style=1500):
 
 
 def generated_features(weights, seconds, seeds, judge, style_names):
+    """`seeds`: an iterable of seeds."""
     from core.metrics.stgcn_features import predict
 
     rt = GeneratorRuntime.load(weights)
     out = {}
     for name in rt.style_names:
-        clips = [generate_dance(rt, seconds, seed, single_style(seconds, name)).poses for seed in range(seeds)]
+        clips = [generate_dance(rt, seconds, seed, single_style(seconds, name)).poses for seed in seeds]
         windows = np.concatenate([c[: len(c) // 64 * 64].reshape(-1, 64, 25, 2) for c in clips])
         windows = windows - windows[:, :1, 8:9]  # each window relative to its first mid-hip, like the real ones
         out[name] = features(windows)
@@ -95,6 +100,8 @@ def main():
     parser.add_argument("run_dir")
     parser.add_argument("--seconds", type=float, default=8.0)
     parser.add_argument("--seeds", type=int, default=4)
+    parser.add_argument("--top", type=int, default=8, help="epochs scored again with --top-seeds (0: no second pass)")
+    parser.add_argument("--top-seeds", type=int, default=16)
     args = parser.parse_args()
     import torch  # noqa: F401  (export needs it)
     from core.cmd_export import run as export
@@ -105,17 +112,25 @@ def main():
     print("real (validation):", json.dumps(real, indent=None))
     paths = sorted(glob.glob(os.path.join(args.run_dir, "epochs", "ep*.pt")),
                    key=lambda p: int(re.findall(r"\d+", os.path.basename(p))[0]))
-    results = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for path in paths:
-            npz = os.path.join(tmp, "g.npz")
-            export(argparse.Namespace(checkpoint=path, out=npz))
-            gen = generated_features(npz, args.seconds, args.seeds, judge, list(val.style_names))
-            results.append((score(gen, real), path, gen))
-            print(f"{os.path.basename(path)}: score {results[-1][0]:.2f} "
-                  + " ".join(f"{s}: speed {g['speed']:.3f} spread {g['spread']:.3f} style {g['style_accuracy']:.2f}"
-                           for s, g in gen.items()))
-    best = min(results)
+    def score_all(paths, seeds, tag=""):
+        results = []
+        with tempfile.TemporaryDirectory() as tmp:
+            for path in paths:
+                npz = os.path.join(tmp, "g.npz")
+                export(argparse.Namespace(checkpoint=path, out=npz))
+                gen = generated_features(npz, args.seconds, seeds, judge, list(val.style_names))
+                results.append((score(gen, real), path, gen))
+                print(f"{tag}{os.path.basename(path)}: score {results[-1][0]:.2f} "
+                      + " ".join(f"{s}: speed {g['speed']:.3f} spread {g['spread']:.3f} style {g['style_accuracy']:.2f}"
+                               for s, g in gen.items()))
+        return sorted(results, key=lambda r: r[0])
+
+    results = score_all(paths, range(args.seeds))
+    if args.top > 0:
+        top = [path for _, path, _ in results[:args.top]]
+        print(f"second pass: the best {len(top)} epochs with seeds {args.seeds}..{args.seeds + args.top_seeds - 1}")
+        results = score_all(top, range(args.seeds, args.seeds + args.top_seeds), tag="  ")
+    best = results[0]
     print(f"best: {best[1]} (score {best[0]:.2f})")
 
 

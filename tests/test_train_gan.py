@@ -164,7 +164,7 @@ def test_train_gan_command_keeps_epochs_logs_and_resumes(tmp_path):
     out = tmp_path / "run"
     base = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path / "data"), "--out", str(out),
             "--batch-size", "4", "--windows-per-epoch", "8", "--width", "0.25", "--threads", "1",
-            "--candidates", "2", "--keep-every", "1"]
+            "--candidates", "2", "--keep-every", "1", "--style-weight", "1"]
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT)
     r = subprocess.run(base + ["--epochs", "1"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
@@ -175,7 +175,10 @@ def test_train_gan_command_keeps_epochs_logs_and_resumes(tmp_path):
     assert r.returncode == 0, r.stderr
     assert sorted(os.listdir(out / "epochs")) == ["ep1.pt", "ep2.pt"]
     log = [json.loads(line) for line in open(out / "log.jsonl")]
-    assert [rec["epoch"] for rec in log] == [1, 2] and "val" in log[-1]
+    assert set(log[0]["style_judge_val_recall"]) == {"ballet", "michael", "salsa"}  # trained once, not on resume
+    log = log[1:]
+    assert [rec["epoch"] for rec in log] == [1, 2] and "val" in log[-1] and "style" in log[-1]
+    assert "judge" in load_checkpoint(str(out))
     assert load_checkpoint(str(out / "epochs" / "ep1.pt"))["epoch"] == 1
     assert load_checkpoint(str(out))["config"]["styles"] == ["ballet", "michael", "salsa"]
 
@@ -188,3 +191,18 @@ def test_resuming_with_another_architecture_is_a_clear_error():
     assert any(name.endswith("node_gain") for name in v3.G.state_dict())
     with pytest.raises(DanceError, match="architecture 3.*--architecture 3"):
         GanTrainer(windows, styles, ["a", "b", "c"], CONFIG).load_state(v3.state())
+
+
+def test_progress_in_a_log_file_is_one_line_a_minute_not_carriage_returns():
+    import io
+
+    from core.train_gan import Progress
+
+    stream = io.StringIO()
+    progress = Progress(100, stream=stream)
+    for step in range(1, 51):
+        progress.update(1, step, {"l1": 0.5})
+    progress.update(1, 50, {"l1": 0.4}, final=True)
+    lines = stream.getvalue().splitlines()
+    assert "\r" not in stream.getvalue() and len(lines) == 2
+    assert lines[0].startswith("epoch 1 [") and "1/100" in lines[0] and "l1 0.400" in lines[1]

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..atomic import write_atomically
 from ..errors import DanceError
 from . import cmu
 from .asf_amc import load_asf_amc, parse_asf
@@ -78,11 +79,10 @@ class MotionWindows:
     def save(self, path):
         meta = {"style_names": list(self.style_names), "normalisation": self.normalisation, "fps": self.fps,
                 "window": self.window, "info": self.info, "cache_version": CACHE_VERSION}
-        tmp = f"{path}.{os.getpid()}.tmp.npz"  # runs sharing a cache folder may build it at once
-        np.savez(tmp, windows=self.windows, styles=self.styles, clip_ids=self.clip_ids, params=self.params,
-                 views=self.views, mirrored=self.mirrored, starts=self.starts, is_val=self.is_val,
-                 meta=np.array(json.dumps(meta)))
-        os.replace(tmp, path)
+        write_atomically(path, lambda tmp: np.savez(
+            tmp, windows=self.windows, styles=self.styles, clip_ids=self.clip_ids, params=self.params,
+            views=self.views, mirrored=self.mirrored, starts=self.starts, is_val=self.is_val,
+            meta=np.array(json.dumps(meta))))
 
     @classmethod
     def load(cls, path):

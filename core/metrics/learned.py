@@ -11,6 +11,7 @@ import os
 
 import numpy as np
 
+from ..atomic import write_atomically
 from ..errors import DanceError
 from .diversity import diversity
 from .frechet import fid
@@ -88,12 +89,13 @@ def _save_checkpoint(path, signature, records, first):
 
     if not path:
         return
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    np.savez(path + ".tmp.npz", **first)
-    os.replace(path + ".tmp.npz", path + ".npz")
-    with open(path + ".tmp.json", "w") as f:
-        json.dump({"signature": signature, "records": records}, f)
-    os.replace(path + ".tmp.json", path + ".json")
+    write_atomically(path + ".npz", lambda tmp: np.savez(tmp, **first))
+
+    def write_json(tmp):
+        with open(tmp, "w") as f:
+            json.dump({"signature": signature, "records": records}, f)
+
+    write_atomically(path + ".json", write_json)
 
 
 def learned_metrics(real, generated, style_names, repeats=5, seed=0, epochs=12, shrinkage="auto",

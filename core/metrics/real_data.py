@@ -12,6 +12,7 @@ import os
 
 import numpy as np
 
+from ..atomic import write_atomically
 from ..errors import DanceError
 from ..paths import ROOT
 from ._checks import npz_arrays
@@ -69,9 +70,7 @@ def load_mocap_folder(folder, fps, stride=32, progress=print):
         parts["groups"].append(np.array([cmu.split_group(trial)] * len(w2), dtype="U32"))
     out = {key: np.concatenate(v) for key, v in parts.items()}
     os.makedirs(CACHE_DIR, exist_ok=True)
-    tmp = f"{cache}.{os.getpid()}.tmp.npz"  # evaluations sharing the cache may build it at once
-    np.savez(tmp, style_names=np.array(style_names), fps=np.float64(fps), **out)
-    os.replace(tmp, cache)
+    write_atomically(cache, lambda tmp: np.savez(tmp, style_names=np.array(style_names), fps=np.float64(fps), **out))
     out.update(style_names=style_names, fps=float(fps), source=os.path.abspath(folder))
     return out
 

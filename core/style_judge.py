@@ -1,0 +1,149 @@
+"""A frozen style classifier of real motion whose cross-entropy on generated clips is an
+extra generator loss (`python -m core train gan --style-weight W`).
+
+Why: with the L1 and adversarial terms alone the shipped generator's ballet was called
+salsa by every classifier trained on real data (GAN-test ballet 0.12); the conditional
+discriminator does not enforce the style strongly enough. This judge is trained once, at
+the start of a run, on the run's training split only, then frozen; the generator is
+pushed towards clips the judge gives their own style.
+
+It is deliberately a different kind of network from the evaluation's ST-GCN (a plain
+temporal CNN over all joints at once, no skeleton graph), so that GAN-test / GAN-train,
+which use the ST-GCN, measure style rather than how well the generator learned to fool
+this one network.
+"""
+
+import time
+
+import numpy as np
+
+from .errors import DanceError
+from .skeleton import MID_HIP, MIRROR, NUM_JOINTS
+
+VELOCITY_SCALE = 2.0  # per-step displacements are small: bring them near the positions' scale
+
+
+def judge_input(torch, clips):
+    """(B, T, 25, 2) tensor in body units -> (B, 100, T // 2): positions relative to the
+    clip's first mid-hip, low-passed (4-frame means every 2 frames), and their per-step
+    displacements. Differentiable. The low-pass hides frame-to-frame jitter from the judge,
+    so the generator cannot win its loss with jitter (the runtime smooths that away)."""
+    b, t = clips.shape[:2]
+    rel = (clips - clips[:, :1, MID_HIP:MID_HIP + 1]).reshape(b, t, 2 * NUM_JOINTS).transpose(1, 2)
+    rel = torch.nn.functional.avg_pool1d(rel, kernel_size=4, stride=2, padding=1, count_include_pad=False)
+    vel = torch.cat([torch.zeros_like(rel[..., :1]), rel[..., 1:] - rel[..., :-1]], dim=2)
+    return torch.cat([rel, vel * VELOCITY_SCALE], dim=1)
+
+
+def build_judge(num_styles, channels=64):
+    import torch
+    from torch import nn
+
+    class MotionStyleJudge(nn.Module):
+        def __init__(self):
+            super().__init__()
+            c = channels
+            self.net = nn.Sequential(
+                nn.Conv1d(4 * NUM_JOINTS, c, 5, padding=2), nn.BatchNorm1d(c), nn.ReLU(),
+                nn.Conv1d(c, c, 5, stride=2, padding=2), nn.BatchNorm1d(c), nn.ReLU(),
+                nn.Conv1d(c, c, 5, padding=2), nn.BatchNorm1d(c), nn.ReLU(),
+                nn.Dropout(0.3),
+            )
+            self.head = nn.Linear(c, num_styles)
+
+        def forward(self, clips):
+            return self.head(self.net(judge_input(torch, clips)).mean(dim=2))
+
+    return MotionStyleJudge()
+
+
+def _mirror(torch, clips):
+    """Left/right mirror of (B, T, 25, 2) clips about the first mid-hip's x."""
+    out = clips[:, :, list(MIRROR)].clone()
+    out[..., 0] = 2 * clips[:, :1, MID_HIP:MID_HIP + 1, 0] - out[..., 0]
+    return out
+
+
+def train_judge(windows, styles, num_styles, seed, epochs=6, batch=64, lr=2e-3, augment=None, log=None):
+    """Train on (M, T, 25, 2) windows with style ids, class-balanced, random mirroring and
+    `augment(rng, count, frames)` displacements (the GAN's limb noise) if given. Returns
+    the frozen model in eval mode. Same seed, same judge."""
+    import torch
+
+    styles = np.asarray(styles, dtype=np.int64)
+    if len(windows) != len(styles) or len(np.unique(styles)) < 2:
+        raise DanceError("the style judge needs windows of at least 2 styles, one style id per window")
+    with torch.random.fork_rng():  # the caller's torch random stream stays as it was
+        torch.manual_seed(seed)
+        return _train(windows, styles, num_styles, seed, epochs, batch, lr, augment, log)
+
+
+def _train(windows, styles, num_styles, seed, epochs, batch, lr, augment, log):
+    import torch
+
+    rng = np.random.default_rng([seed, 7])
+    model = build_judge(num_styles)
+    counts = np.bincount(styles, minlength=num_styles).astype(np.float64)
+    weights = np.where(counts > 0, counts.sum() / np.maximum(counts, 1) / np.count_nonzero(counts), 0.0)
+    loss_fn = torch.nn.CrossEntropyLoss(weight=torch.tensor(weights, dtype=torch.float32))
+    opt = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=1e-4)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, epochs))
+    data = torch.from_numpy(np.ascontiguousarray(windows, dtype=np.float32))
+    labels = torch.from_numpy(styles)
+    start = time.time()
+    for epoch in range(epochs):
+        model.train()
+        order = torch.randperm(len(labels))
+        total = 0.0
+        for i in range(0, len(order) - 1, batch):
+            idx = order[i:i + batch]
+            x = data[idx]
+            if augment is not None:
+                x = x + torch.from_numpy(augment(rng, len(idx), x.shape[1]))
+            flip = torch.from_numpy(rng.random(len(idx)) < 0.5)
+            if flip.any():
+                x = x.clone()
+                x[flip] = _mirror(torch, x[flip])
+            opt.zero_grad()
+            loss = loss_fn(model(x), labels[idx])
+            loss.backward()
+            opt.step()
+            total += float(loss.detach()) * len(idx)
+        sched.step()
+        if log:
+            log(f"style judge epoch {epoch + 1}/{epochs}: loss {total / len(order):.3f} ({time.time() - start:.0f} s)")
+    _recalibrate_batch_norm(torch, model, data, batch)
+    return freeze(model)
+
+
+def _recalibrate_batch_norm(torch, model, data, batch):
+    """Exact batch-norm statistics over the training windows: on small sets the running
+    estimates lag far behind the trained weights."""
+    norms = [m for m in model.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+    for m in norms:
+        m.reset_running_stats()
+        m.momentum = None  # cumulative average
+    model.train()
+    with torch.no_grad():
+        for i in range(0, len(data), batch):
+            model(data[i:i + batch])
+    for m in norms:
+        m.momentum = 0.1
+
+
+def freeze(model):
+    model.eval()
+    for p in model.parameters():
+        p.requires_grad_(False)
+    return model
+
+
+def judge_accuracy(model, windows, styles, batch=256):
+    """{style id: recall} of the judge on (M, T, 25, 2) windows."""
+    import torch
+
+    styles = np.asarray(styles)
+    with torch.no_grad():
+        pred = np.concatenate([model(torch.from_numpy(np.ascontiguousarray(windows[i:i + batch], dtype=np.float32)))
+                               .argmax(1).numpy() for i in range(0, len(windows), batch)])
+    return {int(s): float(np.mean(pred[styles == s] == s)) for s in np.unique(styles)}

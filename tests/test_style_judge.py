@@ -1,0 +1,99 @@
+"""The frozen style judge behind `train gan --style-weight`: it tells styles apart, is the
+same for the same seed, cannot be won with jitter, and its loss trains and resumes."""
+
+import numpy as np
+import pytest
+import torch
+
+from core.errors import DanceError
+from core.style_judge import judge_accuracy, judge_input, train_judge
+from core.train_gan import GanTrainer, load_checkpoint, save_checkpoint
+
+from support import STANDING
+
+BODY = (STANDING[:, [0, 2]] / 0.5).astype(np.float32)  # front view, torso lengths
+
+
+def waving(count, seed):
+    """Windows of 3 styles: both wrists wave at a style's own tempo and height."""
+    rng = np.random.default_rng(seed)
+    styles = np.arange(count) % 3
+    t = np.arange(64)[None, :]
+    phase = rng.uniform(0, 2 * np.pi, (count, 1))
+    wave = np.sin(2 * np.pi * (0.03 + 0.04 * styles[:, None]) * t + phase)
+    windows = np.repeat(BODY[None, None], 64, axis=1).repeat(count, axis=0)
+    for wrist in (4, 7):
+        windows[:, :, wrist, 1] += (0.3 + 0.2 * styles[:, None]) * wave
+    windows += rng.normal(0, 0.02, windows.shape)
+    return windows.astype(np.float32), styles
+
+
+def test_judge_tells_styles_apart_is_seeded_frozen_and_leaves_the_random_stream_alone():
+    torch.set_num_threads(1)
+    windows, styles = waving(90, seed=0)
+    torch.manual_seed(123)
+    expected_next = torch.rand(3)
+    torch.manual_seed(123)
+    judge = train_judge(windows, styles, 3, seed=5, epochs=4, batch=16)
+    assert torch.equal(torch.rand(3), expected_next)
+    held_out, held_styles = waving(45, seed=1)
+    assert min(judge_accuracy(judge, held_out, held_styles).values()) >= 0.9
+    assert not any(p.requires_grad for p in judge.parameters()) and not judge.training
+    again = train_judge(windows, styles, 3, seed=5, epochs=4, batch=16)
+    for a, b in zip(judge.state_dict().values(), again.state_dict().values()):
+        assert torch.equal(a, b)
+
+
+def test_judge_does_not_see_frame_to_frame_jitter():
+    still = torch.from_numpy(np.repeat(BODY[None, None], 64, axis=1))
+    wrist = torch.zeros(1, 1, 25, 2)
+    wrist[0, 0, 4] = 1.0
+    alternating = torch.tensor([1.0, -1.0]).repeat(32)[None, :, None, None] * wrist
+    slow = torch.sin(torch.arange(64) * 2 * np.pi / 32)[None, :, None, None] * wrist
+    base = judge_input(torch, still)
+    jitter_response = (judge_input(torch, still + 0.1 * alternating) - base).abs().mean()
+    slow_response = (judge_input(torch, still + 0.1 * slow) - base).abs().mean()
+    assert jitter_response < 0.1 * slow_response
+
+
+def test_judge_needs_two_styles():
+    windows, _ = waving(12, seed=0)
+    with pytest.raises(DanceError, match="at least 2 styles"):
+        train_judge(windows, np.zeros(12, dtype=np.int64), 3, seed=0)
+
+
+CONFIG = {"seed": 2, "batch_size": 6, "windows_per_epoch": 24, "width": 0.25, "candidates": 2, "style_weight": 5.0}
+
+
+def test_style_loss_is_trained_saved_and_resumed_identically(tmp_path):
+    torch.set_num_threads(1)
+    windows, styles = waving(60, seed=2)
+    names = ["a", "b", "c"]
+    straight = GanTrainer(windows, styles, names, CONFIG)
+    straight.train_style_judge()
+    first = straight.train_epoch()
+    assert "style" in first
+    for _ in range(3):
+        last = straight.train_epoch()
+    assert last["style"] < first["style"]
+
+    interrupted = GanTrainer(windows, styles, names, CONFIG)
+    interrupted.train_style_judge()
+    interrupted.train_epoch()
+    interrupted.train_epoch()
+    save_checkpoint(interrupted, tmp_path)
+    resumed = GanTrainer(windows, styles, names, CONFIG)
+    resumed.load_state(load_checkpoint(str(tmp_path)))  # the judge comes from the checkpoint, not retrained
+    resumed.train_epoch()
+    resumed.train_epoch()
+    for a, b in zip(straight.G.state_dict().values(), resumed.G.state_dict().values()):
+        assert torch.equal(a, b)
+    for a, b in zip(straight.judge.state_dict().values(), resumed.judge.state_dict().values()):
+        assert torch.equal(a, b)
+
+
+def test_resuming_a_run_without_a_judge_with_style_weight_is_a_clear_error():
+    windows, styles = waving(12, seed=0)
+    plain = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, style_weight=0.0))
+    with pytest.raises(DanceError, match="without --style-weight"):
+        GanTrainer(windows, styles, ["a", "b", "c"], CONFIG).load_state(plain.state())
