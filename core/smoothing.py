@@ -17,10 +17,14 @@ OUTLIER_MIN_RESIDUAL = 0.05  # body units (torso lengths): ignore tiny "outliers
 CUTOFF_HZ = 6.0
 
 
-def lam_for_cutoff(cutoff_hz):
-    """Smoothing weight (time in seconds) whose half-power frequency is `cutoff_hz`:
-    the spline's response is about 1 / (1 + lam (2 pi f)^4)."""
-    return (2.0 * np.pi * cutoff_hz) ** -4
+def lam_for_cutoff(cutoff_hz, fps):
+    """Smoothing weight (time in seconds) whose half-power frequency is `cutoff_hz`.
+    The fit minimises sum_i (y_i - f(t_i))^2 + lam * int f''^2 dt; with samples every
+    h = 1/fps seconds the sum is ~ (1/h) int (y - f)^2 dt, so the amplitude response is
+    about 1 / (1 + lam h (2 pi f)^4), and half power (amplitude 1/sqrt 2) at the cutoff
+    needs lam h (2 pi cutoff)^4 = sqrt 2 - 1. (Leaving out h, as this did until
+    2026-12, put the half-power point at ~13 Hz for 24 fps: hardly any smoothing.)"""
+    return (np.sqrt(2.0) - 1.0) * float(fps) * (2.0 * np.pi * cutoff_hz) ** -4
 
 
 def outlier_frames(poses):
@@ -95,7 +99,7 @@ def smooth_window(poses, fps, cutoff_hz=CUTOFF_HZ, backend="numpy"):
         return poses.copy()
     times = np.arange(t_count) / float(fps)
     fit = _fit_scipy if backend == "scipy" else _fit_numpy
-    smoothed = fit(times[keep], flat[keep], lam_for_cutoff(cutoff_hz), times)
+    smoothed = fit(times[keep], flat[keep], lam_for_cutoff(cutoff_hz, fps), times)
     return smoothed.reshape(poses.shape).astype(poses.dtype)
 
 

@@ -14,7 +14,8 @@ def test_smooth_signal_is_left_alone():
     poses = smooth_motion()
     out = smooth_poses(poses, 24.0)
     assert out.shape == poses.shape and out.dtype == poses.dtype
-    assert np.abs(out - poses).max() < 0.005
+    assert np.abs(out[5:-5] - poses[5:-5]).max() < 0.005
+    assert np.abs(out - poses).max() < 0.02  # the natural spline's free ends bend a little
 
 
 def test_injected_spikes_are_removed():
@@ -41,3 +42,18 @@ def test_numpy_path_matches_scipy_path():
 def test_any_length(frames):
     out = smooth_poses(smooth_motion(frames), 24.0)
     assert out.shape == (frames, 25, 2) and np.isfinite(out).all()
+
+
+def _gain(freq_hz, fps=24.0, frames=240):
+    t = np.arange(frames) / fps
+    poses = np.zeros((frames, 25, 2), dtype=np.float32)
+    poses[:, 4, 1] = 0.2 * np.sin(2 * np.pi * freq_hz * t + 0.3)
+    out = smooth_poses(poses, fps)
+    middle = slice(40, frames - 40)
+    return float(np.std(out[middle, 4, 1]) / np.std(poses[middle, 4, 1]))
+
+
+def test_the_cutoff_is_where_it_says_dance_tempo_passes_and_jitter_does_not():
+    assert abs(_gain(6.0) - 2 ** -0.5) < 0.05  # half power at CUTOFF_HZ
+    assert _gain(2.0) > 0.98  # a step every half second is untouched
+    assert _gain(8.0) < 0.5 and _gain(11.0) < 0.3  # jitter towards Nyquist is mostly removed
