@@ -469,6 +469,9 @@ def run(args):
     if os.path.exists(ckpt_path) and not args.resume:
         raise DanceError(f"{args.out} already holds a run: pass --resume to continue it, or choose another --out")
     train, val = _load_data(args, args.cache or os.path.join(args.out, "cache"))
+    if args.style_weight > 0 and len(np.unique(train.styles)) < 2:
+        raise DanceError(f"--style-weight needs training windows of at least 2 styles, {args.data} gives "
+                         f"{', '.join(train.style_names)}: add styles or leave --style-weight out")
     config = {
         "seed": args.seed, "batch_size": args.batch_size, "windows_per_epoch": args.windows_per_epoch,
         "width": args.width, "normalisation": args.normalisation, "fps": args.fps, "stride": args.stride,

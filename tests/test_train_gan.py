@@ -206,3 +206,14 @@ def test_progress_in_a_log_file_is_one_line_a_minute_not_carriage_returns():
     lines = stream.getvalue().splitlines()
     assert "\r" not in stream.getvalue() and len(lines) == 2
     assert lines[0].startswith("epoch 1 [") and "1/100" in lines[0] and "l1 0.400" in lines[1]
+
+
+def test_style_weight_with_one_style_is_one_clear_line(tmp_path):
+    _paper_layout_dataset(tmp_path / "data")
+    cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path / "data"), "--styles", "salsa",
+           "--out", str(tmp_path / "run"), "--epochs", "1", "--width", "0.25", "--threads", "1",
+           "--style-weight", "2"]
+    r = subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT),
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0 and "Traceback" not in r.stderr
+    assert "--style-weight" in r.stderr and "salsa" in r.stderr
