@@ -5,6 +5,7 @@ Tensors inside the networks are (batch, channels, time, nodes) as in ST-GCN; the
 public forward() of Generator and Discriminator speak poses (batch, frames, 25, 2).
 """
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -194,6 +195,29 @@ def xavier_init(module):
                 nn.init.zeros_(m.bias)
         elif isinstance(m, nn.Embedding):
             nn.init.normal_(m.weight, 0.0, 1.0)
+
+
+def balanced_class_weights(styles, num_styles):
+    """Cross-entropy weights that make every present style count equally (absent ones 0)."""
+    counts = np.bincount(styles, minlength=num_styles).astype(np.float64)
+    return np.where(counts > 0, counts.sum() / np.maximum(counts, 1) / np.count_nonzero(counts), 0.0)
+
+
+@torch.no_grad()
+def recalibrate_batch_norm(model, inputs, batch, forward=None):
+    """Replace the running BatchNorm statistics by exact averages over `inputs` (passed
+    through `forward`, default the model, in batches): with few batches per epoch the
+    momentum estimates lag far behind the trained weights."""
+    norms = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
+    for m in norms:
+        m.reset_running_stats()
+        m.momentum = None  # cumulative average
+    model.train()
+    forward = forward or model
+    for i in range(0, len(inputs), batch):
+        forward(inputs[i:i + batch])
+    for m in norms:
+        m.momentum = 0.1
 
 
 def count_parameters(module):

@@ -81,10 +81,11 @@ def train_judge(windows, styles, num_styles, seed, epochs=6, batch=64, lr=2e-3, 
 def _train(windows, styles, num_styles, seed, epochs, batch, lr, augment, log):
     import torch
 
+    from .models import balanced_class_weights, recalibrate_batch_norm
+
     rng = np.random.default_rng([seed, 7])
     model = build_judge(num_styles)
-    counts = np.bincount(styles, minlength=num_styles).astype(np.float64)
-    weights = np.where(counts > 0, counts.sum() / np.maximum(counts, 1) / np.count_nonzero(counts), 0.0)
+    weights = balanced_class_weights(styles, num_styles)
     loss_fn = torch.nn.CrossEntropyLoss(weight=torch.tensor(weights, dtype=torch.float32))
     opt = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, epochs))
@@ -112,23 +113,8 @@ def _train(windows, styles, num_styles, seed, epochs, batch, lr, augment, log):
         sched.step()
         if log:
             log(f"style judge epoch {epoch + 1}/{epochs}: loss {total / len(order):.3f} ({time.time() - start:.0f} s)")
-    _recalibrate_batch_norm(torch, model, data, batch)
+    recalibrate_batch_norm(model, data, batch)
     return freeze(model)
-
-
-def _recalibrate_batch_norm(torch, model, data, batch):
-    """Exact batch-norm statistics over the training windows: on small sets the running
-    estimates lag far behind the trained weights."""
-    norms = [m for m in model.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
-    for m in norms:
-        m.reset_running_stats()
-        m.momentum = None  # cumulative average
-    model.train()
-    with torch.no_grad():
-        for i in range(0, len(data), batch):
-            model(data[i:i + batch])
-    for m in norms:
-        m.momentum = 0.1
 
 
 def freeze(model):
@@ -139,11 +125,13 @@ def freeze(model):
 
 
 def judge_accuracy(model, windows, styles, batch=256):
-    """{style id: recall} of the judge on (M, T, 25, 2) windows."""
+    """{style id: recall} of the judge on (M, T, 25, 2) windows, on the judge's device."""
     import torch
 
     styles = np.asarray(styles)
+    device = next(model.parameters()).device
     with torch.no_grad():
-        pred = np.concatenate([model(torch.from_numpy(np.ascontiguousarray(windows[i:i + batch], dtype=np.float32)))
-                               .argmax(1).numpy() for i in range(0, len(windows), batch)])
+        pred = np.concatenate([
+            model(torch.from_numpy(np.ascontiguousarray(windows[i:i + batch], dtype=np.float32)).to(device))
+            .argmax(1).cpu().numpy() for i in range(0, len(windows), batch)])
     return {int(s): float(np.mean(pred[styles == s] == s)) for s in np.unique(styles)}

@@ -445,8 +445,7 @@ def _prepare_style_judge(trainer, val, run_dir, rank):
     trainer.train_style_judge(log=say)
     if rank != 0 or not len(val.windows):
         return
-    recall = judge_accuracy(trainer.judge.cpu(), val.windows, val.styles)
-    trainer.judge.to(trainer.device)
+    recall = judge_accuracy(trainer.judge, val.windows, val.styles)
     named = {val.style_names[s]: round(r, 3) for s, r in recall.items()}
     print(f"style judge recall on the validation windows: {named}", file=sys.stderr)
     with open(os.path.join(run_dir, LOG), "a") as f:

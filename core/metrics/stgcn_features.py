@@ -10,7 +10,7 @@ import torch
 from torch import nn
 
 from ..errors import DanceError
-from ..models import STGCNBlock
+from ..models import STGCNBlock, balanced_class_weights, recalibrate_batch_norm
 from ..skeleton import MID_HIP, MIRROR, NUM_JOINTS
 
 FEATURE_DIM = 48
@@ -75,8 +75,7 @@ def train_classifier(windows, styles, num_styles, seed, epochs=12, batch=64, lr=
     rng = np.random.default_rng(seed)
     x_all = prepare(windows)
     y_all = torch.from_numpy(styles)
-    counts = np.bincount(styles, minlength=num_styles).astype(np.float64)
-    weights = np.where(counts > 0, counts.sum() / np.maximum(counts, 1) / len(present), 0.0)
+    weights = balanced_class_weights(styles, num_styles)
     model = StyleClassifier(num_styles)
     opt = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, epochs))
@@ -103,24 +102,9 @@ def train_classifier(windows, styles, num_styles, seed, epochs=12, batch=64, lr=
         sched.step()
         if progress:
             progress(f"  epoch {epoch + 1}/{epochs} loss {total / len(order):.3f} ({time.time() - start:.0f} s)")
-    recalibrate_batch_norm(model, x_all, batch)
+    recalibrate_batch_norm(model, x_all, batch, forward=model.features)
     model.eval()
     return model
-
-
-@torch.no_grad()
-def recalibrate_batch_norm(model, x_all, batch):
-    """Replace the running BatchNorm statistics by exact averages over the training
-    windows: with few batches per epoch the momentum estimates lag far behind."""
-    norms = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
-    for m in norms:
-        m.reset_running_stats()
-        m.momentum = None  # cumulative average
-    model.train()
-    for i in range(0, len(x_all), batch):
-        model.features(x_all[i:i + batch])
-    for m in norms:
-        m.momentum = 0.1
 
 
 @torch.no_grad()
