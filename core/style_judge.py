@@ -23,19 +23,36 @@ from .skeleton import MID_HIP, MIRROR, NUM_JOINTS
 VELOCITY_SCALE = 2.0  # per-step displacements are small: bring them near the positions' scale
 
 
-def judge_input(torch, clips):
+# How the judge low-passes its input before taking every 2nd frame. "box4" (4-frame means,
+# the shipped model's recipe) leaks: its side lobe passes 8-10 Hz at a quarter amplitude,
+# and decimation folds that into 2-4 Hz, where it looks like real movement, so the
+# generator could win the style loss with jitter. "binomial" (1 4 6 4 1)/16 passes 8 Hz at
+# 0.06 and 10 Hz at 0.005.
+JUDGE_FILTERS = ("box4", "binomial")
+
+
+def judge_input(torch, clips, input_filter="box4"):
     """(B, T, 25, 2) tensor in body units -> (B, 100, T // 2): positions relative to the
-    clip's first mid-hip, low-passed (4-frame means every 2 frames), and their per-step
+    clip's first mid-hip, low-passed and taken every 2 frames, and their per-step
     displacements. Differentiable. The low-pass hides frame-to-frame jitter from the judge,
     so the generator cannot win its loss with jitter (the runtime smooths that away)."""
+    f = torch.nn.functional
     b, t = clips.shape[:2]
     rel = (clips - clips[:, :1, MID_HIP:MID_HIP + 1]).reshape(b, t, 2 * NUM_JOINTS).transpose(1, 2)
-    rel = torch.nn.functional.avg_pool1d(rel, kernel_size=4, stride=2, padding=1, count_include_pad=False)
+    if input_filter == "box4":
+        rel = f.avg_pool1d(rel, kernel_size=4, stride=2, padding=1, count_include_pad=False)
+    elif input_filter == "binomial":
+        kernel = torch.tensor([1.0, 4.0, 6.0, 4.0, 1.0], dtype=rel.dtype, device=rel.device) / 16
+        channels = rel.shape[1]
+        rel = f.conv1d(f.pad(rel, (2, 2), mode="replicate"), kernel.expand(channels, 1, 5), stride=2,
+                       groups=channels)
+    else:
+        raise DanceError(f"unknown style judge filter {input_filter!r}: choose one of {', '.join(JUDGE_FILTERS)}")
     vel = torch.cat([torch.zeros_like(rel[..., :1]), rel[..., 1:] - rel[..., :-1]], dim=2)
     return torch.cat([rel, vel * VELOCITY_SCALE], dim=1)
 
 
-def build_judge(num_styles, channels=64):
+def build_judge(num_styles, channels=64, input_filter="box4"):
     import torch
     from torch import nn
 
@@ -52,7 +69,7 @@ def build_judge(num_styles, channels=64):
             self.head = nn.Linear(c, num_styles)
 
         def forward(self, clips):
-            return self.head(self.net(judge_input(torch, clips)).mean(dim=2))
+            return self.head(self.net(judge_input(torch, clips, input_filter)).mean(dim=2))
 
     return MotionStyleJudge()
 
@@ -64,7 +81,8 @@ def _mirror(torch, clips):
     return out
 
 
-def train_judge(windows, styles, num_styles, seed, epochs=6, batch=64, lr=2e-3, augment=None, log=None):
+def train_judge(windows, styles, num_styles, seed, epochs=6, batch=64, lr=2e-3, augment=None, log=None,
+                input_filter="box4"):
     """Train on (M, T, 25, 2) windows with style ids, class-balanced, random mirroring and
     `augment(rng, count, frames)` displacements (the GAN's limb noise) if given. Returns
     the frozen model in eval mode. Same seed, same judge."""
@@ -75,16 +93,16 @@ def train_judge(windows, styles, num_styles, seed, epochs=6, batch=64, lr=2e-3, 
         raise DanceError("the style judge needs windows of at least 2 styles, one style id per window")
     with torch.random.fork_rng():  # the caller's torch random stream stays as it was
         torch.manual_seed(seed)
-        return _train(windows, styles, num_styles, seed, epochs, batch, lr, augment, log)
+        return _train(windows, styles, num_styles, seed, epochs, batch, lr, augment, log, input_filter)
 
 
-def _train(windows, styles, num_styles, seed, epochs, batch, lr, augment, log):
+def _train(windows, styles, num_styles, seed, epochs, batch, lr, augment, log, input_filter):
     import torch
 
     from .models import balanced_class_weights, recalibrate_batch_norm
 
     rng = np.random.default_rng([seed, 7])
-    model = build_judge(num_styles)
+    model = build_judge(num_styles, input_filter=input_filter)
     weights = balanced_class_weights(styles, num_styles)
     loss_fn = torch.nn.CrossEntropyLoss(weight=torch.tensor(weights, dtype=torch.float32))
     opt = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=1e-4)

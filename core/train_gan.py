@@ -24,7 +24,14 @@ The style term (`--style-weight W`, not in the paper). A frozen classifier of re
 (core.style_judge, trained on the training split when the run starts, saved in every
 checkpoint) labels each generated clip; W x its cross-entropy against the clip's style is
 added to the generator loss, because the conditional discriminator alone let one style's
-dances look like another's.
+dances look like another's. `--judge-filter binomial` low-passes the judge's input properly
+before it drops every 2nd frame; the default box4 leaks 8-10 Hz, and the shipped model
+learned to please its judge partly with jitter there.
+
+The jerk term (`--jerk-weight W`, not in the paper): W x |log| of each generated clip's jerk
+power over its matched real clip's. The raw generator output had 12-30 times the jerk power
+of the real clips it was matched to (mean log excess 2.5 without, 3.4 with the style term;
+two random real clips of a style: 0.7).
 """
 
 import contextlib
@@ -41,9 +48,12 @@ from .atomic import write_atomically
 from .errors import DanceError
 from .latent import sample_gp_noise
 from .skeleton import LIMBS
+from .style_judge import JUDGE_FILTERS
 
 L1_WEIGHT = 100.0
 CANDIDATES = 8  # noise samples searched per real clip by the "nearest" L1 term
+# what runs saved before a setting existed were trained with, so --resume still matches them
+SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "jerk_weight": 0.0}
 CHECKPOINT = "checkpoint.pt"
 LOG = "log.jsonl"
 LIMB_NOISE_STD = 2.6 / 35.0  # ~1/35 of the pose size (box diagonal ~2.6 torso lengths)
@@ -81,6 +91,12 @@ def add_train_parser(sub):
     p.add_argument("--style-weight", type=float, default=0.0,
                    help="weight of an extra generator loss: cross-entropy of a frozen style classifier (trained "
                         "on the training split at the start of the run) on generated clips; 0 = off, the paper")
+    p.add_argument("--judge-filter", choices=list(JUDGE_FILTERS), default="box4",
+                   help="low-pass of the style judge's input before it takes every 2nd frame: box4 (4-frame means, "
+                        "the shipped model's recipe; leaks 8-10 Hz) or binomial (blocks it)")
+    p.add_argument("--jerk-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: |log| of each generated clip's jerk (third "
+                        "difference) power over its matched real clip's; 0 = off")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--cache", default=None, help="folder for the prepared-windows cache (default RUN/cache)")
@@ -124,6 +140,27 @@ class Progress:
         else:
             self.stream.write(line + "\n")
         self.stream.flush()
+
+
+def jerk_power(clips):
+    """(B, T, 25, 2) -> (B,): mean squared third difference over frames and joints."""
+    jerk = clips[:, 3:] - 3 * clips[:, 2:-1] + 3 * clips[:, 1:-2] - clips[:, :-3]
+    return (jerk ** 2).sum(dim=-1).mean(dim=(1, 2))
+
+
+def jerk_mismatch(torch, fake, real):
+    """The jerk term (--jerk-weight): mean over clips of |log| of fake[i]'s jerk power over
+    real[i]'s (its matched real clip, same style). Two-sided, because a one-sided penalty
+    (jerk above the real clip's only) froze the dances: real clips range from still to
+    sharp, the generator cannot tell which one it is matched to, so it went under all of
+    them (weight 3, epoch 10: speed a quarter of real, jerk a fifth). The minimiser of the
+    two-sided term is the median real jerk. In logs, because a fresh generator's jerk is
+    ~10^4 times the real one's and a plain ratio swamped every other loss. A tenth of the
+    real batch's mean power is added to both, so nearly still real clips do not make the
+    ratio explode."""
+    real_power = jerk_power(real).detach()
+    floor = 0.1 * real_power.mean()
+    return torch.log((jerk_power(fake) + floor) / (real_power + floor)).abs().mean()
 
 
 def limb_noise(rng, batch, frames):
@@ -226,7 +263,7 @@ class GanTrainer:
 
             if "judge" not in state:
                 raise DanceError("this checkpoint was trained without --style-weight: resume without it")
-            judge = build_judge(len(self.style_names))
+            judge = build_judge(len(self.style_names), input_filter=self.config.get("judge_filter", "box4"))
             judge.load_state_dict(state["judge"])
             self.judge = freeze(judge).to(self.device)
 
@@ -236,7 +273,8 @@ class GanTrainer:
         from .style_judge import train_judge
 
         self.judge = train_judge(self.windows, self.styles, len(self.style_names), seed=self.config["seed"],
-                                 augment=limb_noise, log=log).to(self.device)
+                                 augment=limb_noise, log=log,
+                                 input_filter=self.config.get("judge_filter", "box4")).to(self.device)
         return self.judge
 
     # -- one step --------------------------------------------------------------
@@ -270,6 +308,10 @@ class GanTrainer:
             style = torch.nn.functional.cross_entropy(self.judge(fake), frame_styles[:, 0])
             g_loss = g_loss + self.config["style_weight"] * style
             losses["style"] = style.item()
+        if self.config.get("jerk_weight", 0.0) > 0:
+            jerk = jerk_mismatch(torch, fake, real)
+            g_loss = g_loss + self.config["jerk_weight"] * jerk
+            losses["jerk"] = jerk.item()
         g_loss.backward()
         self.g_opt.step()
         bad = [k for k, v in losses.items() if not math.isfinite(v)]
@@ -459,6 +501,8 @@ def run(args):
         torch.set_num_threads(args.threads)
     if args.style_weight < 0:
         raise DanceError(f"--style-weight must be 0 (off) or positive, got {args.style_weight}")
+    if args.jerk_weight < 0:
+        raise DanceError(f"--jerk-weight must be 0 (off) or positive, got {args.jerk_weight}")
     if args.candidates < 1:
         raise DanceError(f"--candidates must be 1 or more, got {args.candidates}")
     dist = _distributed()
@@ -477,7 +521,7 @@ def run(args):
         "data": os.path.abspath(args.data), "styles": list(train.style_names),
         "reconstruction": args.reconstruction, "l1_weight": args.l1_weight, "yaws": list(parse_yaws(args.yaws)),
         "candidates": args.candidates, "d_optimizer": args.d_optimizer, "architecture": args.architecture,
-        "style_weight": args.style_weight,
+        "style_weight": args.style_weight, "judge_filter": args.judge_filter, "jerk_weight": args.jerk_weight,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))
@@ -488,7 +532,7 @@ def run(args):
     trainer = GanTrainer(train.windows, train.styles, train.style_names, config, device=device, dist=dist)
     if args.resume:
         state = load_checkpoint(ckpt_path)
-        saved = {"style_weight": 0.0, **state["config"]}  # runs from before --style-weight
+        saved = {**SETTINGS_BEFORE_THEY_EXISTED, **state["config"]}
         if saved != config:
             diff = sorted(k for k in config if saved.get(k) != config[k])
             raise DanceError(f"--resume with different settings than the run in {args.out}: {', '.join(diff)}")

@@ -3,10 +3,11 @@
 GAN losses say little about quality, and epochs differ a lot; this scores each saved
 checkpoint (RUN/epochs/epN.pt, copied while training) by how close its generated dances
 come to the held-out real windows, per style: mean joint speed, pose spread across clips,
-wrist height spread and shoulder width, each as |log(generated / real)|, plus how well the
-styles are told apart: a style classifier (the metrics' ST-GCN one) trained on the
-training split's real windows labels the generated clips, and every style's miss rate
-counts 4 (12 for all three styles wrong, as much as every statistic off by e). Lower is better.
+wrist height spread, shoulder width and jerk (third difference per frame: jitter), each as
+|log(generated / real)|, plus how well the styles are told apart: a style classifier (the
+metrics' ST-GCN one) trained on the training split's real windows labels the generated
+clips, and every style's miss rate counts 4 (12 for all three styles wrong, nearly as much
+as all 15 statistics off by e). Lower is better.
 
     .venv/bin/python scripts/select_checkpoint.py runs/gan_default [--seconds 8] [--seeds 4] [--top 8 --top-seeds 16]
 
@@ -39,7 +40,9 @@ def features(clips):
     spread = clips.std(axis=0).mean()
     wrist = clips[:, :, [4, 7], 1].std(axis=1).mean()
     shoulders = np.abs(clips[:, :, 5, 0] - clips[:, :, 2, 0]).mean()
-    return {"speed": float(speed), "spread": float(spread), "wrist_y_std": float(wrist), "shoulder_width": float(shoulders)}
+    jerk = np.linalg.norm(np.diff(clips, n=3, axis=1), axis=-1).mean()
+    return {"speed": float(speed), "spread": float(spread), "wrist_y_std": float(wrist), "shoulder_width": float(shoulders),
+            "jerk": float(jerk)}
 
 
 MISS_WEIGHT = 4.0
@@ -121,7 +124,8 @@ def main():
                 gen = generated_features(npz, args.seconds, seeds, judge, list(val.style_names))
                 results.append((score(gen, real), path, gen))
                 print(f"{tag}{os.path.basename(path)}: score {results[-1][0]:.2f} "
-                      + " ".join(f"{s}: speed {g['speed']:.3f} spread {g['spread']:.3f} style {g['style_accuracy']:.2f}"
+                      + " ".join(f"{s}: speed {g['speed']:.3f} spread {g['spread']:.3f} jerk {g['jerk']:.4f} "
+                                 f"style {g['style_accuracy']:.2f}"
                                for s, g in gen.items()))
         return sorted(results, key=lambda r: r[0])
 

@@ -56,6 +56,29 @@ def test_judge_does_not_see_frame_to_frame_jitter():
     assert jitter_response < 0.1 * slow_response
 
 
+def oscillation_response(input_filter, hz, fps=24):
+    """Mean change of the judge's input when one wrist oscillates at `hz` by 0.1 body units."""
+    still = torch.from_numpy(np.repeat(BODY[None, None], 96, axis=1))
+    wave = torch.zeros(1, 96, 25, 2)
+    wave[0, :, 4, 0] = 0.1 * torch.cos(torch.arange(96) * 2 * np.pi * hz / fps)
+    base = judge_input(torch, still, input_filter)
+    return (judge_input(torch, still + wave, input_filter) - base)[..., 4:-4].abs().mean()
+
+
+def test_binomial_filter_blocks_the_jitter_band_that_box4_lets_through():
+    # box4's side lobe passes 8-10 Hz at about a quarter, folded to 2-4 Hz by taking every
+    # 2nd frame: the shipped model's raw output has much of its motion there
+    for hz in (9, 10):
+        assert oscillation_response("binomial", hz) < 0.05 * oscillation_response("binomial", 2)
+        assert oscillation_response("box4", hz) > 0.15 * oscillation_response("box4", 2)
+    assert oscillation_response("binomial", 4) > 0.5 * oscillation_response("binomial", 2)
+
+
+def test_unknown_judge_filter_is_a_clear_error():
+    with pytest.raises(DanceError, match="unknown style judge filter 'sinc'.*binomial"):
+        judge_input(torch, torch.zeros(1, 8, 25, 2), "sinc")
+
+
 def test_judge_needs_two_styles():
     windows, _ = waving(12, seed=0)
     with pytest.raises(DanceError, match="at least 2 styles"):
@@ -65,11 +88,13 @@ def test_judge_needs_two_styles():
 CONFIG = {"seed": 2, "batch_size": 6, "windows_per_epoch": 24, "width": 0.25, "candidates": 2, "style_weight": 5.0}
 
 
-def test_style_loss_is_trained_saved_and_resumed_identically(tmp_path):
+@pytest.mark.parametrize("settings", [{}, {"judge_filter": "binomial", "jerk_weight": 1.0}])
+def test_style_loss_is_trained_saved_and_resumed_identically(tmp_path, settings):
     torch.set_num_threads(1)
     windows, styles = waving(60, seed=2)
     names = ["a", "b", "c"]
-    straight = GanTrainer(windows, styles, names, CONFIG)
+    config = dict(CONFIG, **settings)
+    straight = GanTrainer(windows, styles, names, config)
     straight.train_style_judge()
     first = straight.train_epoch()
     assert "style" in first
@@ -77,12 +102,12 @@ def test_style_loss_is_trained_saved_and_resumed_identically(tmp_path):
         last = straight.train_epoch()
     assert last["style"] < first["style"]
 
-    interrupted = GanTrainer(windows, styles, names, CONFIG)
+    interrupted = GanTrainer(windows, styles, names, config)
     interrupted.train_style_judge()
     interrupted.train_epoch()
     interrupted.train_epoch()
     save_checkpoint(interrupted, tmp_path)
-    resumed = GanTrainer(windows, styles, names, CONFIG)
+    resumed = GanTrainer(windows, styles, names, config)
     resumed.load_state(load_checkpoint(str(tmp_path)))  # the judge comes from the checkpoint, not retrained
     resumed.train_epoch()
     resumed.train_epoch()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from core.train_gan import GanTrainer, balanced_indices, load_checkpoint, save_checkpoint
+from core.train_gan import GanTrainer, balanced_indices, jerk_mismatch, jerk_power, load_checkpoint, save_checkpoint
 
 from support import STANDING
 
@@ -217,3 +217,45 @@ def test_style_weight_with_one_style_is_one_clear_line(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode != 0 and "Traceback" not in r.stderr
     assert "--style-weight" in r.stderr and "salsa" in r.stderr
+
+
+def test_jerk_term_is_zero_for_the_real_jerk_and_grows_with_jitter_and_with_stillness():
+    windows, _ = tiny_data(count=4)
+    real = torch.from_numpy(windows)
+    assert jerk_mismatch(torch, real, real).item() == 0.0
+    alternating = torch.tensor([1.0, -1.0]).repeat(32)[None, :, None, None]
+    small = jerk_mismatch(torch, real + 0.01 * alternating, real).item()
+    large = jerk_mismatch(torch, real + 0.05 * alternating, real).item()
+    assert 0 < small < large
+    # a frozen dance is penalised too: a one-sided term let the generator stand still
+    still = real[:, :1].expand_as(real)
+    assert jerk_mismatch(torch, still, real).item() > 1.0
+
+
+def test_training_with_the_jerk_term_lowers_the_generated_jerk():
+    torch.set_num_threads(1)
+    windows, styles = tiny_data(count=48)
+    config = dict(CONFIG, windows_per_epoch=16, candidates=2)
+    plain = GanTrainer(windows, styles, ["a", "b", "c"], config)
+    smooth = GanTrainer(windows, styles, ["a", "b", "c"], dict(config, jerk_weight=20.0))
+    for _ in range(4):
+        plain.train_epoch()
+        last = smooth.train_epoch()
+    assert "jerk" in last and "jerk" not in plain.train_epoch()
+    real = torch.from_numpy(windows[:16])
+    from core.latent import sample_gp_noise
+
+    noise = torch.from_numpy(sample_gp_noise(4, plain.G.noise_channels, rng=np.random.default_rng(0), batch=16))
+    step_styles = torch.from_numpy(styles[:16])[:, None].expand(16, 4)
+    with plain.search_mode(), smooth.search_mode():
+        jerk_plain = jerk_power(plain.G(noise, step_styles)).mean().item()
+        jerk_smooth = jerk_power(smooth.G(noise, step_styles)).mean().item()
+    assert jerk_smooth < 0.5 * jerk_plain  # measured 0.33
+
+
+def test_negative_jerk_weight_is_one_clear_line(tmp_path):
+    cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
+           "--jerk-weight", "-1"]
+    r = subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT),
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0 and "Traceback" not in r.stderr and "--jerk-weight" in r.stderr
