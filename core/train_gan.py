@@ -111,8 +111,9 @@ def add_train_parser(sub):
 class Progress:
     """A one-line progress bar on stderr: epoch, step, losses, elapsed, estimate."""
 
-    def __init__(self, total_steps, enabled=True, budget_seconds=None, stream=None):
+    def __init__(self, total_steps, enabled=True, budget_seconds=None, stream=None, first_step=0):
         self.total = total_steps
+        self.first = first_step  # a resumed run: the steps before it took none of this run's time
         self.budget = budget_seconds  # --max-minutes: the run ends by then, whatever the epoch count
         self.start = time.time()
         self.enabled = enabled
@@ -130,7 +131,8 @@ class Progress:
         frac = step / max(1, self.total)
         bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
         elapsed = now - self.start
-        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
+        done = step - self.first
+        eta = elapsed * (self.total - step) / done if done > 0 else float("nan")
         if self.budget is not None:
             eta = min(eta, max(0.0, self.budget - elapsed))
         text = " ".join(f"{k} {v:.3f}" for k, v in losses.items())
@@ -546,6 +548,7 @@ def run(args):
         _prepare_style_judge(trainer, val, args.out, rank)
     start = time.time()
     progress = Progress(args.epochs * trainer.steps_per_epoch(), enabled=rank == 0,
+                        first_step=trainer.epoch * trainer.steps_per_epoch(),
                         budget_seconds=args.max_minutes * 60 if args.max_minutes else None)
     while trainer.epoch < args.epochs:
         t0 = time.time()

@@ -259,3 +259,16 @@ def test_negative_jerk_weight_is_one_clear_line(tmp_path):
     r = subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT),
                        capture_output=True, text=True, timeout=300)
     assert r.returncode != 0 and "Traceback" not in r.stderr and "--jerk-weight" in r.stderr
+
+
+def test_progress_estimate_of_a_resumed_run_counts_only_its_own_steps(monkeypatch):
+    import io
+
+    from core import train_gan
+
+    clock = iter([1000.0, 1010.0])  # created, then 10 s later
+    monkeypatch.setattr(train_gan.time, "time", lambda: next(clock))
+    stream = io.StringIO()
+    progress = train_gan.Progress(100, stream=stream, first_step=50)
+    progress.update(6, 60, {"l1": 0.5})  # 10 steps in 10 s, 40 left
+    assert "eta 40s" in stream.getvalue()
