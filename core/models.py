@@ -203,6 +203,20 @@ def balanced_class_weights(styles, num_styles):
     return np.where(counts > 0, counts.sum() / np.maximum(counts, 1) / np.count_nonzero(counts), 0.0)
 
 
+def mirrored_training_step(model, opt, loss_fn, x, labels, rng, mirror):
+    """One optimiser step of a style classifier on clips x, a random half of them (one
+    `rng` draw per clip) replaced by `mirror(clips)`. Returns the loss summed over clips."""
+    flip = torch.from_numpy(rng.random(len(x)) < 0.5)
+    if flip.any():
+        x = x.clone()
+        x[flip] = mirror(x[flip])
+    opt.zero_grad()
+    loss = loss_fn(model(x), labels)
+    loss.backward()
+    opt.step()
+    return float(loss.detach()) * len(x)
+
+
 @torch.no_grad()
 def recalibrate_batch_norm(model, inputs, batch, forward=None):
     """Replace the running BatchNorm statistics by exact averages over `inputs` (passed

@@ -99,7 +99,7 @@ def train_judge(windows, styles, num_styles, seed, epochs=6, batch=64, lr=2e-3, 
 def _train(windows, styles, num_styles, seed, epochs, batch, lr, augment, log, input_filter):
     import torch
 
-    from .models import balanced_class_weights, recalibrate_batch_norm
+    from .models import balanced_class_weights, mirrored_training_step, recalibrate_batch_norm
 
     rng = np.random.default_rng([seed, 7])
     model = build_judge(num_styles, input_filter=input_filter)
@@ -119,15 +119,7 @@ def _train(windows, styles, num_styles, seed, epochs, batch, lr, augment, log, i
             x = data[idx]
             if augment is not None:
                 x = x + torch.from_numpy(augment(rng, len(idx), x.shape[1]))
-            flip = torch.from_numpy(rng.random(len(idx)) < 0.5)
-            if flip.any():
-                x = x.clone()
-                x[flip] = _mirror(torch, x[flip])
-            opt.zero_grad()
-            loss = loss_fn(model(x), labels[idx])
-            loss.backward()
-            opt.step()
-            total += float(loss.detach()) * len(idx)
+            total += mirrored_training_step(model, opt, loss_fn, x, labels[idx], rng, lambda c: _mirror(torch, c))
         sched.step()
         if log:
             log(f"style judge epoch {epoch + 1}/{epochs}: loss {total / len(order):.3f} ({time.time() - start:.0f} s)")

@@ -146,8 +146,7 @@ class Progress:
 
 def jerk_power(clips):
     """(B, T, 25, 2) -> (B,): mean squared third difference over frames and joints."""
-    jerk = clips[:, 3:] - 3 * clips[:, 2:-1] + 3 * clips[:, 1:-2] - clips[:, :-3]
-    return (jerk ** 2).sum(dim=-1).mean(dim=(1, 2))
+    return (clips.diff(n=3, dim=1) ** 2).sum(dim=-1).mean(dim=(1, 2))
 
 
 def jerk_mismatch(torch, fake, real):

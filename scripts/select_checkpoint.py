@@ -30,6 +30,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from core.generate import generate_dance  # noqa: E402
+from core.metrics.smoothness import mean_jerk  # noqa: E402
 from core.runtime import GeneratorRuntime  # noqa: E402
 from core.timeline import single_style  # noqa: E402
 
@@ -40,7 +41,7 @@ def features(clips):
     spread = clips.std(axis=0).mean()
     wrist = clips[:, :, [4, 7], 1].std(axis=1).mean()
     shoulders = np.abs(clips[:, :, 5, 0] - clips[:, :, 2, 0]).mean()
-    jerk = np.linalg.norm(np.diff(clips, n=3, axis=1), axis=-1).mean()
+    jerk = np.mean([mean_jerk(clip, fps=1.0) for clip in clips])  # per frame
     return {"speed": float(speed), "spread": float(spread), "wrist_y_std": float(wrist), "shoulder_width": float(shoulders),
             "jerk": float(jerk)}
 

@@ -10,7 +10,7 @@ import torch
 from torch import nn
 
 from ..errors import DanceError
-from ..models import STGCNBlock, balanced_class_weights, recalibrate_batch_norm
+from ..models import STGCNBlock, balanced_class_weights, mirrored_training_step, recalibrate_batch_norm
 from ..skeleton import MID_HIP, MIRROR, NUM_JOINTS
 
 FEATURE_DIM = 48
@@ -89,16 +89,7 @@ def train_classifier(windows, styles, num_styles, seed, epochs=12, batch=64, lr=
             idx = torch.from_numpy(order[i:i + batch])
             if len(idx) < 2:
                 continue
-            x, y = x_all[idx], y_all[idx]
-            flip = torch.from_numpy(rng.random(len(idx)) < 0.5)
-            if flip.any():
-                x = x.clone()
-                x[flip] = mirror(x[flip])
-            opt.zero_grad()
-            loss = loss_fn(model(x), y)
-            loss.backward()
-            opt.step()
-            total += float(loss.detach()) * len(idx)
+            total += mirrored_training_step(model, opt, loss_fn, x_all[idx], y_all[idx], rng, mirror)
         sched.step()
         if progress:
             progress(f"  epoch {epoch + 1}/{epochs} loss {total / len(order):.3f} ({time.time() - start:.0f} s)")
