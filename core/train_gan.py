@@ -32,6 +32,14 @@ The jerk term (`--jerk-weight W`, not in the paper): W x |log| of each generated
 power over its matched real clip's. The raw generator output had 12-30 times the jerk power
 of the real clips it was matched to (mean log excess 2.5 without, 3.4 with the style term;
 two random real clips of a style: 0.7).
+
+The spectrum term (`--spectrum-weight W`, not in the paper): W x the symmetric KL divergence
+between the share of velocity power per frequency band of the generated clips of a style
+(pooled over the batch) and that of all training windows of the style. Shares, not
+powers, so it corrects where the motion's energy sits (the raw generator put about half of
+it above 8 Hz, real dances 0.5-4.4 %) without rewarding stillness, which the jerk term did.
+Measured in the model card: weight 0.25 brings jerk and foot skating to the real level but
+loses pop's recognition at the CPU budget, so it is off by default.
 """
 
 import contextlib
@@ -53,7 +61,10 @@ from .style_judge import JUDGE_FILTERS
 L1_WEIGHT = 100.0
 CANDIDATES = 8  # noise samples searched per real clip by the "nearest" L1 term
 # what runs saved before a setting existed were trained with, so --resume still matches them
-SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "jerk_weight": 0.0}
+SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "jerk_weight": 0.0,
+                                "spectrum_weight": 0.0}
+SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
+SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
 LOG = "log.jsonl"
 LIMB_NOISE_STD = 2.6 / 35.0  # ~1/35 of the pose size (box diagonal ~2.6 torso lengths)
@@ -97,6 +108,9 @@ def add_train_parser(sub):
     p.add_argument("--jerk-weight", type=float, default=0.0,
                    help="weight of an extra generator loss: |log| of each generated clip's jerk (third "
                         "difference) power over its matched real clip's; 0 = off")
+    p.add_argument("--spectrum-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: symmetric KL divergence between the generated and "
+                        "the training windows' shares of velocity power per frequency band, per style; 0 = off")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--cache", default=None, help="folder for the prepared-windows cache (default RUN/cache)")
@@ -164,6 +178,53 @@ def jerk_mismatch(torch, fake, real):
     return torch.log((jerk_power(fake) + floor) / (real_power + floor)).abs().mean()
 
 
+def band_matrix(torch, frames, fps, device=None):
+    """(frequency bins of a `frames`-long velocity rfft, bands) 0/1 matrix of SPECTRUM_BAND_EDGES_HZ."""
+    freqs = torch.fft.rfftfreq(frames, d=1.0 / fps)
+    edges = torch.tensor(SPECTRUM_BAND_EDGES_HZ[1:], dtype=freqs.dtype)
+    band = torch.bucketize(freqs, edges, right=True)
+    return torch.nn.functional.one_hot(band, len(SPECTRUM_BAND_EDGES_HZ)).to(torch.float32).to(device)
+
+
+def velocity_band_power(torch, clips, fps):
+    """(B, T, 25, 2) -> (B, bands): Hann-windowed power of the joint velocities per band,
+    summed over joints and axes. The mean velocity (steady travel) is removed first."""
+    v = clips.diff(dim=1)
+    v = v - v.mean(dim=1, keepdim=True)
+    window = torch.hann_window(v.shape[1], periodic=False, dtype=v.dtype, device=v.device)
+    power = (torch.fft.rfft(v * window[None, :, None, None], dim=1).abs() ** 2).sum(dim=(2, 3))
+    return power @ band_matrix(torch, v.shape[1], fps, v.device)
+
+
+def band_shares(power):
+    return power / power.sum(dim=-1, keepdim=True).clamp_min(1e-12)
+
+
+def style_spectra(torch, windows, styles, num_styles, fps, chunk=1024):
+    """(num_styles, bands): each style's share of velocity power per band over all its windows."""
+    total = torch.zeros(num_styles, len(SPECTRUM_BAND_EDGES_HZ), dtype=torch.float64)
+    for start in range(0, len(windows), chunk):
+        power = velocity_band_power(torch, torch.from_numpy(windows[start:start + chunk]), fps).double()
+        total.index_add_(0, torch.from_numpy(styles[start:start + chunk]), power)
+    return band_shares(total).float()
+
+
+def spectrum_mismatch(torch, fake, styles, reference, fps):
+    """The spectrum term (--spectrum-weight): for each style in the batch, the symmetric KL
+    divergence sum_b (g_b - r_b) log(g_b / r_b) between the generated clips' pooled band
+    shares g and the style's reference shares r; averaged over the styles present. (A mean
+    |log g_b / r_b| over bands was tried first: it is cheap to pile the power into one wrong
+    band, whose log ratio barely moves, and on a test set that is what training did.)"""
+    power = velocity_band_power(torch, fake, fps)
+    terms = []
+    for s in torch.unique(styles):
+        shares = band_shares(power[styles == s].sum(dim=0))
+        ref = reference[s]
+        log_ratio = torch.log((shares + SPECTRUM_FLOOR) / (ref + SPECTRUM_FLOOR))
+        terms.append(((shares - ref) * log_ratio).sum())
+    return torch.stack(terms).mean()
+
+
 def limb_noise(rng, batch, frames):
     """Smooth GP displacements (batch, frames, 25, 2) on elbow/wrist and knee/ankle pairs."""
     out = np.zeros((batch, frames, 25, 2), dtype=np.float32)
@@ -226,6 +287,10 @@ class GanTrainer:
             self.d_opt = torch.optim.SGD(self.D.parameters(), lr=2e-4)
         self.G_train, self.D_train = self.G, self.D
         self.judge = None  # the frozen style judge of --style-weight, trained by train_style_judge()
+        self.spectrum_reference = None
+        if config.get("spectrum_weight", 0.0) > 0:
+            self.spectrum_reference = style_spectra(torch, self.windows, self.styles, len(style_names),
+                                                    config.get("fps", 24.0)).to(self.device)
         if dist:
             from torch.nn.parallel import DistributedDataParallel as DDP
 
@@ -313,6 +378,11 @@ class GanTrainer:
             jerk = jerk_mismatch(torch, fake, real)
             g_loss = g_loss + self.config["jerk_weight"] * jerk
             losses["jerk"] = jerk.item()
+        if self.spectrum_reference is not None:
+            spectrum = spectrum_mismatch(torch, fake, frame_styles[:, 0], self.spectrum_reference,
+                                         self.config.get("fps", 24.0))
+            g_loss = g_loss + self.config["spectrum_weight"] * spectrum
+            losses["spectrum"] = spectrum.item()
         g_loss.backward()
         self.g_opt.step()
         bad = [k for k, v in losses.items() if not math.isfinite(v)]
@@ -504,6 +574,8 @@ def run(args):
         raise DanceError(f"--style-weight must be 0 (off) or positive, got {args.style_weight}")
     if args.jerk_weight < 0:
         raise DanceError(f"--jerk-weight must be 0 (off) or positive, got {args.jerk_weight}")
+    if args.spectrum_weight < 0:
+        raise DanceError(f"--spectrum-weight must be 0 (off) or positive, got {args.spectrum_weight}")
     if args.candidates < 1:
         raise DanceError(f"--candidates must be 1 or more, got {args.candidates}")
     dist = _distributed()
@@ -523,6 +595,7 @@ def run(args):
         "reconstruction": args.reconstruction, "l1_weight": args.l1_weight, "yaws": list(parse_yaws(args.yaws)),
         "candidates": args.candidates, "d_optimizer": args.d_optimizer, "architecture": args.architecture,
         "style_weight": args.style_weight, "judge_filter": args.judge_filter, "jerk_weight": args.jerk_weight,
+        "spectrum_weight": args.spectrum_weight,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

@@ -1,13 +1,22 @@
-"""Pick the training epoch to ship, on the validation split (never on training data).
+"""Pick the training epoch to ship.
 
 GAN losses say little about quality, and epochs differ a lot; this scores each saved
 checkpoint (RUN/epochs/epN.pt, copied while training) by how close its generated dances
-come to the held-out real windows, per style: mean joint speed, pose spread across clips,
+come to the real windows, per style: mean joint speed, pose spread across clips,
 wrist height spread, shoulder width and jerk (third difference per frame: jitter), each as
 |log(generated / real)|, plus how well the styles are told apart: a style classifier (the
 metrics' ST-GCN one) trained on the training split's real windows labels the generated
 clips, and every style's miss rate counts 4 (12 for all three styles wrong, nearly as much
 as all 15 statistics off by e). Lower is better.
+
+Which real windows the statistics compare with (`--reference`): all of them (default), or only
+the validation split's. The validation split is whole held-out trials, and for a style with few
+trials it need not look like the style: on CMU the two held-out ballet trials move at 0.017
+torso lengths a frame against 0.059 in the training trials (wrist-height spread 0.12 vs 0.39,
+jerk 0.008 vs 0.025), so against them a generator that dances like the training ballet lost
+~4 points on ballet alone, and a still one won. The shipped model (epoch 22 of runs/style_w2)
+was picked with `--reference val`, before this was measured. The style classifier is always
+trained on the training split only (its ceiling is printed on the validation split).
 
     .venv/bin/python scripts/select_checkpoint.py runs/gan_default [--seconds 8] [--seeds 4] [--top 8 --top-seeds 16]
 
@@ -106,14 +115,17 @@ def main():
     parser.add_argument("--seeds", type=int, default=4)
     parser.add_argument("--top", type=int, default=8, help="epochs scored again with --top-seeds (0: no second pass)")
     parser.add_argument("--top-seeds", type=int, default=16)
+    parser.add_argument("--reference", choices=["all", "val"], default="all",
+                        help="real windows the motion statistics compare with: every split (default) or only the "
+                             "held-out validation trials")
     args = parser.parse_args()
     import torch  # noqa: F401  (export needs it)
     from core.cmd_export import run as export
 
     val = real_windows(args.run_dir, "val")
-    real = real_features(val)
+    real = real_features(val if args.reference == "val" else real_windows(args.run_dir, "all"))
     judge = style_judge(args.run_dir, val)
-    print("real (validation):", json.dumps(real, indent=None))
+    print(f"real ({'validation split' if args.reference == 'val' else 'all splits'}):", json.dumps(real, indent=None))
     paths = sorted(glob.glob(os.path.join(args.run_dir, "epochs", "ep*.pt")),
                    key=lambda p: int(re.findall(r"\d+", os.path.basename(p))[0]))
     def score_all(paths, seeds, tag=""):

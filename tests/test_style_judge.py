@@ -88,7 +88,7 @@ def test_judge_needs_two_styles():
 CONFIG = {"seed": 2, "batch_size": 6, "windows_per_epoch": 24, "width": 0.25, "candidates": 2, "style_weight": 5.0}
 
 
-@pytest.mark.parametrize("settings", [{}, {"judge_filter": "binomial", "jerk_weight": 1.0}])
+@pytest.mark.parametrize("settings", [{}, {"judge_filter": "binomial", "jerk_weight": 1.0, "spectrum_weight": 1.0}])
 def test_style_loss_is_trained_saved_and_resumed_identically(tmp_path, settings):
     torch.set_num_threads(1)
     windows, styles = waving(60, seed=2)

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import torch
 
-from core.train_gan import GanTrainer, balanced_indices, jerk_mismatch, jerk_power, load_checkpoint, save_checkpoint
+from core.train_gan import (GanTrainer, balanced_indices, jerk_mismatch, jerk_power, load_checkpoint, save_checkpoint,
+                             spectrum_mismatch, style_spectra, velocity_band_power)
 
 from support import STANDING
 
@@ -232,33 +233,73 @@ def test_jerk_term_is_zero_for_the_real_jerk_and_grows_with_jitter_and_with_stil
     assert jerk_mismatch(torch, still, real).item() > 1.0
 
 
-def test_training_with_the_jerk_term_lowers_the_generated_jerk():
+def trained_with_and_without(extra, epochs):
+    """Two tiny trainers, the second with the `extra` settings, trained side by side: their last
+    epoch's losses and their clips for the same 16 noise draws."""
     torch.set_num_threads(1)
+    from core.latent import sample_gp_noise
+
     windows, styles = tiny_data(count=48)
     config = dict(CONFIG, windows_per_epoch=16, candidates=2)
     plain = GanTrainer(windows, styles, ["a", "b", "c"], config)
-    smooth = GanTrainer(windows, styles, ["a", "b", "c"], dict(config, jerk_weight=20.0))
-    for _ in range(4):
-        plain.train_epoch()
-        last = smooth.train_epoch()
-    assert "jerk" in last and "jerk" not in plain.train_epoch()
-    real = torch.from_numpy(windows[:16])
-    from core.latent import sample_gp_noise
-
+    other = GanTrainer(windows, styles, ["a", "b", "c"], dict(config, **extra))
+    for _ in range(epochs):
+        losses_plain, losses_other = plain.train_epoch(), other.train_epoch()
     noise = torch.from_numpy(sample_gp_noise(4, plain.G.noise_channels, rng=np.random.default_rng(0), batch=16))
     step_styles = torch.from_numpy(styles[:16])[:, None].expand(16, 4)
-    with plain.search_mode(), smooth.search_mode():
-        jerk_plain = jerk_power(plain.G(noise, step_styles)).mean().item()
-        jerk_smooth = jerk_power(smooth.G(noise, step_styles)).mean().item()
-    assert jerk_smooth < 0.5 * jerk_plain  # measured 0.33
+    with plain.search_mode(), other.search_mode():
+        return losses_plain, losses_other, plain.G(noise, step_styles), other.G(noise, step_styles)
 
 
-def test_negative_jerk_weight_is_one_clear_line(tmp_path):
+def test_training_with_the_jerk_term_lowers_the_generated_jerk():
+    losses_plain, losses, plain, smooth = trained_with_and_without({"jerk_weight": 20.0}, epochs=4)
+    assert "jerk" in losses and "jerk" not in losses_plain
+    assert jerk_power(smooth).mean().item() < 0.5 * jerk_power(plain).mean().item()  # measured 0.33
+
+
+@pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight"])
+def test_negative_loss_weight_is_one_clear_line(tmp_path, option):
     cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
-           "--jerk-weight", "-1"]
+           option, "-1"]
     r = subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT),
                        capture_output=True, text=True, timeout=300)
-    assert r.returncode != 0 and "Traceback" not in r.stderr and "--jerk-weight" in r.stderr
+    assert r.returncode != 0 and "Traceback" not in r.stderr and option in r.stderr
+
+
+def high_band_share(clips):
+    """Share of velocity power above 6 Hz at 24 fps (the last two bands)."""
+    power = velocity_band_power(torch, clips, 24.0)
+    return (power[:, -2:].sum() / power.sum()).item()
+
+
+def test_velocity_bands_put_a_sine_in_its_band_and_a_frame_to_frame_flicker_in_the_last():
+    t = torch.arange(64, dtype=torch.float32) / 24.0
+    slow = torch.sin(2 * np.pi * 1.5 * t)[None, :, None, None].expand(1, 64, 25, 2)
+    shares = velocity_band_power(torch, slow, 24.0)[0] / velocity_band_power(torch, slow, 24.0).sum()
+    assert shares[1] > 0.9  # 1-2 Hz
+    flicker = torch.tensor([1.0, -1.0]).repeat(32)[None, :, None, None].expand(1, 64, 25, 2)
+    assert high_band_share(flicker) > 0.99
+
+
+def test_spectrum_term_is_zero_for_the_reference_grows_with_jitter_and_ignores_amplitude():
+    windows, styles = tiny_data(count=12)
+    reference = style_spectra(torch, windows, styles, 3, 24.0)
+    real, labels = torch.from_numpy(windows), torch.from_numpy(styles)
+    assert spectrum_mismatch(torch, real, labels, reference, 24.0).item() == pytest.approx(0.0, abs=1e-5)
+    alternating = torch.tensor([1.0, -1.0]).repeat(32)[None, :, None, None]
+    small = spectrum_mismatch(torch, real + 0.01 * alternating, labels, reference, 24.0).item()
+    large = spectrum_mismatch(torch, real + 0.05 * alternating, labels, reference, 24.0).item()
+    assert 0 < small < large
+    # shares, not powers: a dance shrunk towards stillness is not rewarded (the jerk term froze dances)
+    centre = real.mean(dim=1, keepdim=True)
+    shrunk = centre + 0.1 * (real - centre)
+    assert spectrum_mismatch(torch, shrunk, labels, reference, 24.0).item() == pytest.approx(0.0, abs=1e-5)
+
+
+def test_training_with_the_spectrum_term_moves_power_out_of_the_high_bands():
+    losses_plain, losses, plain, shaped = trained_with_and_without({"spectrum_weight": 20.0}, epochs=6)
+    assert "spectrum" in losses and "spectrum" not in losses_plain
+    assert high_band_share(shaped) < 0.6 * high_band_share(plain)  # measured 0.43
 
 
 def test_progress_estimate_of_a_resumed_run_counts_only_its_own_steps(monkeypatch):
