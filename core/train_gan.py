@@ -60,7 +60,8 @@ from .style_judge import JUDGE_FILTERS
 
 L1_WEIGHT = 100.0
 CANDIDATES = 8  # noise samples searched per real clip by the "nearest" L1 term
-# what runs saved before a setting existed were trained with, so --resume still matches them
+# what runs saved before a setting existed were trained with, so --resume still matches them;
+# also the trainer's defaults for these settings
 SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "jerk_weight": 0.0,
                                 "spectrum_weight": 0.0}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
@@ -270,7 +271,7 @@ class GanTrainer:
         self.windows = windows.astype(np.float32)
         self.styles = styles.astype(np.int64)
         self.style_names = list(style_names)
-        self.config = config
+        self.config = {**SETTINGS_BEFORE_THEY_EXISTED, **config}
         self.device = torch.device(device)
         self.dist = dist
         self.rank = dist.get_rank() if dist else 0
@@ -288,7 +289,7 @@ class GanTrainer:
         self.G_train, self.D_train = self.G, self.D
         self.judge = None  # the frozen style judge of --style-weight, trained by train_style_judge()
         self.spectrum_reference = None
-        if config.get("spectrum_weight", 0.0) > 0:
+        if self.config["spectrum_weight"] > 0:
             self.spectrum_reference = style_spectra(torch, self.windows, self.styles, len(style_names),
                                                     config.get("fps", 24.0)).to(self.device)
         if dist:
@@ -324,12 +325,12 @@ class GanTrainer:
         self.g_opt.load_state_dict(state["g_opt"])
         self.d_opt.load_state_dict(state["d_opt"])
         self.epoch = int(state["epoch"])
-        if self.config.get("style_weight", 0.0) > 0:
+        if self.config["style_weight"] > 0:
             from .style_judge import build_judge, freeze
 
             if "judge" not in state:
                 raise DanceError("this checkpoint was trained without --style-weight: resume without it")
-            judge = build_judge(len(self.style_names), input_filter=self.config.get("judge_filter", "box4"))
+            judge = build_judge(len(self.style_names), input_filter=self.config["judge_filter"])
             judge.load_state_dict(state["judge"])
             self.judge = freeze(judge).to(self.device)
 
@@ -340,7 +341,7 @@ class GanTrainer:
 
         self.judge = train_judge(self.windows, self.styles, len(self.style_names), seed=self.config["seed"],
                                  augment=limb_noise, log=log,
-                                 input_filter=self.config.get("judge_filter", "box4")).to(self.device)
+                                 input_filter=self.config["judge_filter"]).to(self.device)
         return self.judge
 
     # -- one step --------------------------------------------------------------
@@ -374,7 +375,7 @@ class GanTrainer:
             style = torch.nn.functional.cross_entropy(self.judge(fake), frame_styles[:, 0])
             g_loss = g_loss + self.config["style_weight"] * style
             losses["style"] = style.item()
-        if self.config.get("jerk_weight", 0.0) > 0:
+        if self.config["jerk_weight"] > 0:
             jerk = jerk_mismatch(torch, fake, real)
             g_loss = g_loss + self.config["jerk_weight"] * jerk
             losses["jerk"] = jerk.item()
@@ -570,12 +571,10 @@ def run(args):
 
     if args.threads:
         torch.set_num_threads(args.threads)
-    if args.style_weight < 0:
-        raise DanceError(f"--style-weight must be 0 (off) or positive, got {args.style_weight}")
-    if args.jerk_weight < 0:
-        raise DanceError(f"--jerk-weight must be 0 (off) or positive, got {args.jerk_weight}")
-    if args.spectrum_weight < 0:
-        raise DanceError(f"--spectrum-weight must be 0 (off) or positive, got {args.spectrum_weight}")
+    for option, weight in (("--style-weight", args.style_weight), ("--jerk-weight", args.jerk_weight),
+                           ("--spectrum-weight", args.spectrum_weight)):
+        if weight < 0:
+            raise DanceError(f"{option} must be 0 (off) or positive, got {weight}")
     if args.candidates < 1:
         raise DanceError(f"--candidates must be 1 or more, got {args.candidates}")
     dist = _distributed()

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import torch
 
-from core.train_gan import (GanTrainer, balanced_indices, jerk_mismatch, jerk_power, load_checkpoint, save_checkpoint,
-                             spectrum_mismatch, style_spectra, velocity_band_power)
+from core.train_gan import (GanTrainer, balanced_indices, band_shares, jerk_mismatch, jerk_power, load_checkpoint,
+                             save_checkpoint, spectrum_mismatch, style_spectra, velocity_band_power)
 
 from support import STANDING
 
@@ -275,7 +275,7 @@ def high_band_share(clips):
 def test_velocity_bands_put_a_sine_in_its_band_and_a_frame_to_frame_flicker_in_the_last():
     t = torch.arange(64, dtype=torch.float32) / 24.0
     slow = torch.sin(2 * np.pi * 1.5 * t)[None, :, None, None].expand(1, 64, 25, 2)
-    shares = velocity_band_power(torch, slow, 24.0)[0] / velocity_band_power(torch, slow, 24.0).sum()
+    shares = band_shares(velocity_band_power(torch, slow, 24.0))[0]
     assert shares[1] > 0.9  # 1-2 Hz
     flicker = torch.tensor([1.0, -1.0]).repeat(32)[None, :, None, None].expand(1, 64, 25, 2)
     assert high_band_share(flicker) > 0.99
