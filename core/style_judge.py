@@ -1,5 +1,6 @@
-"""A frozen style classifier of real motion whose cross-entropy on generated clips is an
-extra generator loss (`python -m core train gan --style-weight W`).
+"""A style classifier of real motion whose cross-entropy on generated clips is an extra
+generator loss (`python -m core train gan --style-weight W`); frozen by default, or kept
+learning with a class "generated" (`--judge-mode adversarial`, see JUDGE_MODES).
 
 Why: with the L1 and adversarial terms alone the shipped generator's ballet was called
 salsa by every classifier trained on real data (GAN-test ballet 0.12); the conditional
@@ -29,6 +30,15 @@ VELOCITY_SCALE = 2.0  # per-step displacements are small: bring them near the po
 # generator could win the style loss with jitter. "binomial" (1 4 6 4 1)/16 passes 8 Hz at
 # 0.06 and 10 Hz at 0.005.
 JUDGE_FILTERS = ("box4", "binomial")
+
+# "frozen": trained on real motion once, then fixed (the shipped model's recipe). Measured:
+# once the jitter it was pleased with is blocked, later epochs drift to salsa while this
+# judge's loss stays ~0.03, so the generator had found what fools this one fixed network.
+# "adversarial": the same judge, pre-trained the same way, gains a class "generated" and
+# keeps learning during the GAN run on real clips (their style) and generated ones
+# ("generated"), so a trick that fools it stops working once it is used.
+JUDGE_MODES = ("frozen", "adversarial")
+JUDGE_LEARNING_RATE = 2e-4  # the adversarial judge's Adam, as the discriminator's
 
 
 def judge_input(torch, clips, input_filter="box4"):
@@ -72,6 +82,27 @@ def build_judge(num_styles, channels=64, input_filter="box4"):
             return self.head(self.net(judge_input(torch, clips, input_filter)).mean(dim=2))
 
     return MotionStyleJudge()
+
+
+def add_generated_class(model):
+    """A K-style judge -> K styles + "generated" (the last logit), trainable. The new logit
+    starts at 0, so the judge starts as the classifier of real motion it was. It stays in
+    eval mode: batch norm keeps the real data's statistics (a batch of generated clips
+    cannot be recognised by its own batch statistics) and dropout is off."""
+    import torch
+
+    old = model.head
+    head = torch.nn.Linear(old.in_features, old.out_features + 1)
+    with torch.no_grad():
+        head.weight.zero_()
+        head.bias.zero_()
+        head.weight[:-1] = old.weight
+        head.bias[:-1] = old.bias
+    model.head = head
+    model.eval()
+    for p in model.parameters():
+        p.requires_grad_(True)
+    return model
 
 
 def _mirror(torch, clips):

@@ -26,7 +26,10 @@ checkpoint) labels each generated clip; W x its cross-entropy against the clip's
 added to the generator loss, because the conditional discriminator alone let one style's
 dances look like another's. `--judge-filter binomial` low-passes the judge's input properly
 before it drops every 2nd frame; the default box4 leaks 8-10 Hz, and the shipped model
-learned to please its judge partly with jitter there.
+learned to please its judge partly with jitter there. `--judge-mode adversarial` keeps
+training the judge during the run, with a class "generated" for the generator's clips (one
+judge step per G step, after D's), so the generator is pushed towards clips that look like
+real motion of their style to a network that keeps learning what generated clips look like.
 
 The jerk term (`--jerk-weight W`, not in the paper): W x |log| of each generated clip's jerk
 power over its matched real clip's. The raw generator output had 12-30 times the jerk power
@@ -56,14 +59,14 @@ from .atomic import write_atomically
 from .errors import DanceError
 from .latent import sample_gp_noise
 from .skeleton import LIMBS
-from .style_judge import JUDGE_FILTERS
+from .style_judge import JUDGE_FILTERS, JUDGE_MODES
 
 L1_WEIGHT = 100.0
 CANDIDATES = 8  # noise samples searched per real clip by the "nearest" L1 term
 # what runs saved before a setting existed were trained with, so --resume still matches them;
 # also the trainer's defaults for these settings
-SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "jerk_weight": 0.0,
-                                "spectrum_weight": 0.0}
+SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "judge_mode": "frozen",
+                                "jerk_weight": 0.0, "spectrum_weight": 0.0}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -106,6 +109,10 @@ def add_train_parser(sub):
     p.add_argument("--judge-filter", choices=list(JUDGE_FILTERS), default="box4",
                    help="low-pass of the style judge's input before it takes every 2nd frame: box4 (4-frame means, "
                         "the shipped model's recipe; leaks 8-10 Hz) or binomial (blocks it)")
+    p.add_argument("--judge-mode", choices=list(JUDGE_MODES), default="frozen",
+                   help="frozen: the style judge stays as trained on real motion (the shipped recipe); adversarial: "
+                        "it gains a class 'generated' and keeps learning real clips' styles and to spot generated "
+                        "ones during the run, so the generator cannot keep fooling one fixed network")
     p.add_argument("--jerk-weight", type=float, default=0.0,
                    help="weight of an extra generator loss: |log| of each generated clip's jerk (third "
                         "difference) power over its matched real clip's; 0 = off")
@@ -287,7 +294,8 @@ class GanTrainer:
         else:
             self.d_opt = torch.optim.SGD(self.D.parameters(), lr=2e-4)
         self.G_train, self.D_train = self.G, self.D
-        self.judge = None  # the frozen style judge of --style-weight, trained by train_style_judge()
+        self.judge = None  # the style judge of --style-weight, trained by train_style_judge()
+        self.judge_opt = None  # --judge-mode adversarial: the judge keeps learning during the run
         self.spectrum_reference = None
         if self.config["spectrum_weight"] > 0:
             self.spectrum_reference = style_spectra(torch, self.windows, self.styles, len(style_names),
@@ -311,6 +319,7 @@ class GanTrainer:
             "config": self.config,
             "style_names": self.style_names,
             **({"judge": self.judge.state_dict()} if self.judge is not None else {}),
+            **({"judge_opt": self.judge_opt.state_dict()} if self.judge_opt is not None else {}),
         }
 
     def load_state(self, state):
@@ -331,8 +340,12 @@ class GanTrainer:
             if "judge" not in state:
                 raise DanceError("this checkpoint was trained without --style-weight: resume without it")
             judge = build_judge(len(self.style_names), input_filter=self.config["judge_filter"])
-            judge.load_state_dict(state["judge"])
-            self.judge = freeze(judge).to(self.device)
+            if self.config["judge_mode"] == "adversarial":
+                self._set_adversarial_judge(judge, state["judge"])
+                self.judge_opt.load_state_dict(state["judge_opt"])
+            else:
+                judge.load_state_dict(state["judge"])
+                self.judge = freeze(judge).to(self.device)
 
     def train_style_judge(self, log=None):
         """Train the frozen style judge on this run's training windows (seeded; once per run,
@@ -342,7 +355,35 @@ class GanTrainer:
         self.judge = train_judge(self.windows, self.styles, len(self.style_names), seed=self.config["seed"],
                                  augment=limb_noise, log=log,
                                  input_filter=self.config["judge_filter"]).to(self.device)
+        if self.config["judge_mode"] == "adversarial":
+            self._set_adversarial_judge(self.judge)
         return self.judge
+
+    def _set_adversarial_judge(self, judge, saved=None):
+        from .style_judge import JUDGE_LEARNING_RATE, add_generated_class
+
+        self.judge = add_generated_class(judge)
+        if saved is not None:
+            self.judge.load_state_dict(saved)
+        self.judge.to(self.device)
+        self.judge_opt = self.torch.optim.Adam(self.judge.parameters(), lr=JUDGE_LEARNING_RATE, betas=(0.5, 0.999))
+
+    def judge_step(self, real, fake, styles):
+        """One step of the adversarial judge: real clips are their style, generated ones
+        the class after the styles. Gradients are averaged over ranks, so every rank keeps
+        the same judge. Returns the loss."""
+        torch = self.torch
+        ce = torch.nn.functional.cross_entropy
+        generated = torch.full_like(styles, len(self.style_names))
+        self.judge_opt.zero_grad(set_to_none=True)
+        loss = ce(self.judge(real), styles) + ce(self.judge(fake.detach()), generated)
+        loss.backward()
+        if self.dist:
+            for p in self.judge.parameters():
+                self.dist.all_reduce(p.grad)
+                p.grad /= self.world
+        self.judge_opt.step()
+        return loss.item()
 
     # -- one step --------------------------------------------------------------
     def step(self, real, real_styles, noise, rng):
@@ -371,6 +412,8 @@ class GanTrainer:
         l1 = self.reconstruction(fake, real, frame_styles[:, 0], matched)
         g_loss = adv + self.config.get("l1_weight", L1_WEIGHT) * l1
         losses = {"d": d_loss.item(), "g_adv": adv.item(), "l1": l1.item()}
+        if self.judge_opt is not None:
+            losses["judge"] = self.judge_step(real, fake, frame_styles[:, 0])
         if self.judge is not None:
             style = torch.nn.functional.cross_entropy(self.judge(fake), frame_styles[:, 0])
             g_loss = g_loss + self.config["style_weight"] * style
@@ -575,6 +618,8 @@ def run(args):
                            ("--spectrum-weight", args.spectrum_weight)):
         if weight < 0:
             raise DanceError(f"{option} must be 0 (off) or positive, got {weight}")
+    if args.judge_mode != "frozen" and args.style_weight <= 0:
+        raise DanceError(f"--judge-mode {args.judge_mode} is the style judge's: give it with --style-weight W (W > 0)")
     if args.candidates < 1:
         raise DanceError(f"--candidates must be 1 or more, got {args.candidates}")
     dist = _distributed()
@@ -593,7 +638,8 @@ def run(args):
         "data": os.path.abspath(args.data), "styles": list(train.style_names),
         "reconstruction": args.reconstruction, "l1_weight": args.l1_weight, "yaws": list(parse_yaws(args.yaws)),
         "candidates": args.candidates, "d_optimizer": args.d_optimizer, "architecture": args.architecture,
-        "style_weight": args.style_weight, "judge_filter": args.judge_filter, "jerk_weight": args.jerk_weight,
+        "style_weight": args.style_weight, "judge_filter": args.judge_filter, "judge_mode": args.judge_mode,
+        "jerk_weight": args.jerk_weight,
         "spectrum_weight": args.spectrum_weight,
     }
     if torch.cuda.is_available():

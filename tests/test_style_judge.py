@@ -1,13 +1,14 @@
-"""The frozen style judge behind `train gan --style-weight`: it tells styles apart, is the
-same for the same seed, cannot be won with jitter, and its loss trains and resumes."""
+"""The style judge behind `train gan --style-weight`: it tells styles apart, is the same for
+the same seed, cannot be won with jitter, and its loss trains and resumes; the adversarial
+one (`--judge-mode adversarial`) also learns to spot generated clips during the run."""
 
 import numpy as np
 import pytest
 import torch
 
 from core.errors import DanceError
-from core.style_judge import judge_accuracy, judge_input, train_judge
-from core.train_gan import GanTrainer, load_checkpoint, save_checkpoint
+from core.style_judge import add_generated_class, judge_accuracy, judge_input, train_judge
+from core.train_gan import GanTrainer, limb_noise, load_checkpoint, save_checkpoint
 
 from support import STANDING
 
@@ -88,7 +89,8 @@ def test_judge_needs_two_styles():
 CONFIG = {"seed": 2, "batch_size": 6, "windows_per_epoch": 24, "width": 0.25, "candidates": 2, "style_weight": 5.0}
 
 
-@pytest.mark.parametrize("settings", [{}, {"judge_filter": "binomial", "jerk_weight": 1.0, "spectrum_weight": 1.0}])
+@pytest.mark.parametrize("settings", [{}, {"judge_filter": "binomial", "jerk_weight": 1.0, "spectrum_weight": 1.0},
+                                      {"judge_mode": "adversarial"}])
 def test_style_loss_is_trained_saved_and_resumed_identically(tmp_path, settings):
     torch.set_num_threads(1)
     windows, styles = waving(60, seed=2)
@@ -96,6 +98,7 @@ def test_style_loss_is_trained_saved_and_resumed_identically(tmp_path, settings)
     config = dict(CONFIG, **settings)
     straight = GanTrainer(windows, styles, names, config)
     straight.train_style_judge()
+    judge_before = [v.clone() for v in straight.judge.state_dict().values()]
     first = straight.train_epoch()
     assert "style" in first
     for _ in range(3):
@@ -115,6 +118,8 @@ def test_style_loss_is_trained_saved_and_resumed_identically(tmp_path, settings)
         assert torch.equal(a, b)
     for a, b in zip(straight.judge.state_dict().values(), resumed.judge.state_dict().values()):
         assert torch.equal(a, b)
+    judge_moved = any(not torch.equal(a, b) for a, b in zip(judge_before, straight.judge.state_dict().values()))
+    assert judge_moved == (config.get("judge_mode") == "adversarial")
 
 
 def test_resuming_a_run_without_a_judge_with_style_weight_is_a_clear_error():
@@ -122,3 +127,56 @@ def test_resuming_a_run_without_a_judge_with_style_weight_is_a_clear_error():
     plain = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, style_weight=0.0))
     with pytest.raises(DanceError, match="without --style-weight"):
         GanTrainer(windows, styles, ["a", "b", "c"], CONFIG).load_state(plain.state())
+
+
+def test_adversarial_judge_starts_as_the_real_classifier_and_learns_to_spot_generated_clips():
+    torch.set_num_threads(1)
+    windows, styles = waving(60, seed=2)
+    names = ["a", "b", "c"]
+    trainer = GanTrainer(windows, styles, names, dict(CONFIG, judge_mode="adversarial"))
+    real_only = train_judge(windows, styles, 3, seed=CONFIG["seed"], augment=limb_noise)  # as the run trains it
+    trainer.train_style_judge()
+    clips = torch.from_numpy(windows[:12])
+    with torch.no_grad():
+        logits = trainer.judge(clips)
+        assert logits.shape == (12, 4)
+        assert torch.allclose(logits[:, :3], real_only(clips), atol=1e-5) and torch.all(logits[:, 3] == 0)
+
+    def generated_share():
+        """The judge's mean probability of "generated" on fresh generated clips and on real ones."""
+        from core.latent import sample_gp_noise
+
+        noise = torch.from_numpy(sample_gp_noise(4, trainer.G.noise_channels, rng=np.random.default_rng(9), batch=12))
+        with trainer.search_mode():
+            fake = trainer.G(noise, torch.from_numpy(styles[:12])[:, None].expand(12, 4))
+            return (trainer.judge(fake).softmax(1)[:, 3].mean().item(),
+                    trainer.judge(clips).softmax(1)[:, 3].mean().item())
+
+    fake_before, _ = generated_share()
+    for _ in range(3):
+        losses = trainer.train_epoch()
+    fake_after, real_after = generated_share()
+    assert "judge" in losses and "style" in losses
+    assert fake_after > 2 * fake_before and fake_after > 2 * real_after
+    assert min(judge_accuracy_of_styles(trainer.judge, *waving(45, seed=1)).values()) >= 0.9
+
+
+def judge_accuracy_of_styles(judge, windows, styles):
+    """Recall per style of a judge with a "generated" class, counting only the style logits."""
+    with torch.no_grad():
+        pred = judge(torch.from_numpy(windows))[:, :3].argmax(1).numpy()
+    return {s: float(np.mean(pred[styles == s] == s)) for s in range(3)}
+
+
+def test_adversarial_judge_needs_the_style_term(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
+           "--judge-mode", "adversarial"]
+    r = subprocess.run(cmd, cwd=root, env=dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=root),
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0 and "Traceback" not in r.stderr
+    assert "--judge-mode" in r.stderr and "--style-weight" in r.stderr

@@ -82,14 +82,15 @@ def _free_port():
         return s.getsockname()[1]
 
 
-def test_ddp_one_step_with_two_cpu_processes(tmp_path):
+@pytest.mark.parametrize("judge_mode", [[], ["adversarial"]], ids=["no_judge", "adversarial_judge"])
+def test_ddp_one_step_with_two_cpu_processes(tmp_path, judge_mode):
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT)
     cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_addr=127.0.0.1",
-           f"--master_port={_free_port()}", os.path.join(ROOT, "tests", "ddp_one_step.py"), str(tmp_path)]
+           f"--master_port={_free_port()}", os.path.join(ROOT, "tests", "ddp_one_step.py"), str(tmp_path), *judge_mode]
     r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     a, b = np.load(tmp_path / "rank0.npy"), np.load(tmp_path / "rank1.npy")
-    assert np.array_equal(a, b)  # gradients were averaged: both ranks hold the same model
+    assert np.array_equal(a, b)  # gradients were averaged: both ranks hold the same model (and judge)
 
 
 def test_nearest_reconstruction_rewards_covering_the_real_clips_not_their_mean():
