@@ -2,11 +2,11 @@
 generator loss (`python -m core train gan --style-weight W`); frozen by default, or kept
 learning with a class "generated" (`--judge-mode adversarial`, see JUDGE_MODES).
 
-Why: with the L1 and adversarial terms alone the shipped generator's ballet was called
-salsa by every classifier trained on real data (GAN-test ballet 0.12); the conditional
-discriminator does not enforce the style strongly enough. This judge is trained once, at
-the start of a run, on the run's training split only, then frozen; the generator is
-pushed towards clips the judge gives their own style.
+Why: with the L1 and adversarial terms alone the generator's ballet was called salsa by
+every classifier trained on real data (GAN-test ballet 0.12); the conditional
+discriminator does not enforce the style strongly enough. This judge is trained at the
+start of a run, on the run's training split only, then frozen or kept learning; the
+generator is pushed towards clips the judge gives their own style.
 
 It is deliberately a different kind of network from the evaluation's ST-GCN (a plain
 temporal CNN over all joints at once, no skeleton graph), so that GAN-test / GAN-train,
@@ -25,18 +25,19 @@ VELOCITY_SCALE = 2.0  # per-step displacements are small: bring them near the po
 
 
 # How the judge low-passes its input before taking every 2nd frame. "box4" (4-frame means,
-# the shipped model's recipe) leaks: its side lobe passes 8-10 Hz at a quarter amplitude,
+# used by the shipped model) leaks: its side lobe passes 8-10 Hz at a quarter amplitude,
 # and decimation folds that into 2-4 Hz, where it looks like real movement, so the
 # generator could win the style loss with jitter. "binomial" (1 4 6 4 1)/16 passes 8 Hz at
 # 0.06 and 10 Hz at 0.005.
 JUDGE_FILTERS = ("box4", "binomial")
 
-# "frozen": trained on real motion once, then fixed (the shipped model's recipe). Measured:
+# "frozen": trained on real motion once, then fixed (the previous default model). Measured:
 # once the jitter it was pleased with is blocked, later epochs drift to salsa while this
 # judge's loss stays ~0.03, so the generator had found what fools this one fixed network.
 # "adversarial": the same judge, pre-trained the same way, gains a class "generated" and
 # keeps learning during the GAN run on real clips (their style) and generated ones
-# ("generated"), so a trick that fools it stops working once it is used.
+# ("generated"), so a trick that fools it stops working once it is used. The shipped model's
+# recipe: GAN-test 0.58 vs 0.48 frozen, ballet 0.61 vs 0.29 (assets/models/generator.md).
 JUDGE_MODES = ("frozen", "adversarial")
 JUDGE_LEARNING_RATE = 2e-4  # the adversarial judge's Adam, as the discriminator's
 

@@ -20,16 +20,17 @@ The discriminator. The paper's SGD at 2e-4 barely learns against an L1-driven G 
 loss stayed at 1.36-1.5, chance is 1.39, over 36 epochs), so the adversarial term did
 nothing; Adam 2e-4 is the default, `--d-optimizer sgd` the paper's.
 
-The style term (`--style-weight W`, not in the paper). A frozen classifier of real motion
+The style term (`--style-weight W`, not in the paper). A classifier of real motion
 (core.style_judge, trained on the training split when the run starts, saved in every
 checkpoint) labels each generated clip; W x its cross-entropy against the clip's style is
 added to the generator loss, because the conditional discriminator alone let one style's
 dances look like another's. `--judge-filter binomial` low-passes the judge's input properly
-before it drops every 2nd frame; the default box4 leaks 8-10 Hz, and the shipped model
+before it drops every 2nd frame; the default box4 leaks 8-10 Hz, and the frozen-judge model
 learned to please its judge partly with jitter there. `--judge-mode adversarial` keeps
 training the judge during the run, with a class "generated" for the generator's clips (one
 judge step per G step, after D's), so the generator is pushed towards clips that look like
-real motion of their style to a network that keeps learning what generated clips look like.
+real motion of their style to a network that keeps learning what generated clips look like
+(the shipped model's recipe; the judge is frozen by default).
 
 The jerk term (`--jerk-weight W`, not in the paper): W x |log| of each generated clip's jerk
 power over its matched real clip's. The raw generator output had 12-30 times the jerk power
@@ -104,13 +105,13 @@ def add_train_parser(sub):
     p.add_argument("--architecture", type=int, choices=[2, 3], default=2,
                    help="generator architecture: 2 (per-node biases, default) or 3 (also per-node up-sampling gains)")
     p.add_argument("--style-weight", type=float, default=0.0,
-                   help="weight of an extra generator loss: cross-entropy of a frozen style classifier (trained "
+                   help="weight of an extra generator loss: cross-entropy of a style classifier (trained "
                         "on the training split at the start of the run) on generated clips; 0 = off, the paper")
     p.add_argument("--judge-filter", choices=list(JUDGE_FILTERS), default="box4",
                    help="low-pass of the style judge's input before it takes every 2nd frame: box4 (4-frame means, "
-                        "the shipped model's recipe; leaks 8-10 Hz) or binomial (blocks it)")
+                        "the default; leaks 8-10 Hz) or binomial (blocks it)")
     p.add_argument("--judge-mode", choices=list(JUDGE_MODES), default="frozen",
-                   help="frozen: the style judge stays as trained on real motion (the shipped recipe); adversarial: "
+                   help="frozen: the style judge stays as trained on real motion; adversarial (the shipped model's recipe): "
                         "it gains a class 'generated' and keeps learning real clips' styles and to spot generated "
                         "ones during the run, so the generator cannot keep fooling one fixed network")
     p.add_argument("--jerk-weight", type=float, default=0.0,
@@ -348,7 +349,7 @@ class GanTrainer:
                 self.judge = freeze(judge).to(self.device)
 
     def train_style_judge(self, log=None):
-        """Train the frozen style judge on this run's training windows (seeded; once per run,
+        """Train the style judge on this run's training windows (seeded; once per run,
         it is saved with every checkpoint)."""
         from .style_judge import train_judge
 

@@ -14,8 +14,9 @@ the validation split's. The validation split is whole held-out trials, and for a
 trials it need not look like the style: on CMU the two held-out ballet trials move at 0.017
 torso lengths a frame against 0.059 in the training trials (wrist-height spread 0.12 vs 0.39,
 jerk 0.008 vs 0.025), so against them a generator that dances like the training ballet lost
-~4 points on ballet alone, and a still one won. The shipped model (epoch 22 of runs/style_w2)
-was picked with `--reference val`, before this was measured. The style classifier is always
+~4 points on ballet alone, and a still one won. The previous default model (epoch 22 of
+runs/style_w2) was picked with `--reference val`, before this was measured; the shipped one
+with the default. The style classifier is always
 trained on the training split only (its ceiling is printed on the validation split).
 
     .venv/bin/python scripts/select_checkpoint.py runs/gan_default [--seconds 8] [--seeds 4] [--top 8 --top-seeds 16]
