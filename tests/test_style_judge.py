@@ -158,14 +158,8 @@ def test_adversarial_judge_starts_as_the_real_classifier_and_learns_to_spot_gene
     fake_after, real_after = generated_share()
     assert "judge" in losses and "style" in losses
     assert fake_after > 2 * fake_before and fake_after > 2 * real_after
-    assert min(judge_accuracy_of_styles(trainer.judge, *waving(45, seed=1)).values()) >= 0.9
-
-
-def judge_accuracy_of_styles(judge, windows, styles):
-    """Recall per style of a judge with a "generated" class, counting only the style logits."""
-    with torch.no_grad():
-        pred = judge(torch.from_numpy(windows))[:, :3].argmax(1).numpy()
-    return {s: float(np.mean(pred[styles == s] == s)) for s in range(3)}
+    # counted over all 4 classes: a real clip called "generated" is a miss
+    assert min(judge_accuracy(trainer.judge, *waving(45, seed=1)).values()) >= 0.9
 
 
 def test_adversarial_judge_needs_the_style_term(tmp_path):
