@@ -6,8 +6,9 @@ import traceback
 import bpy
 from bpy.props import EnumProperty, IntProperty, StringProperty
 
-from ..core.audio import decode_audio
 from ..core.errors import DanceError
+from ..core.motion.generate import MAX_SEED
+from ..core.music.decode import decode_audio
 from . import avatar, compat, pipeline
 from .progress import ModalJob
 from .properties import preferences
@@ -73,8 +74,9 @@ class DANCE_OT_generate(bpy.types.Operator):
                       "as a new action (existing actions are kept)")
     bl_options = {"REGISTER", "UNDO"}
 
-    seed: IntProperty(name="Seed", default=0, min=0,
-                      description="Random seed: the same seed and song always give the same dance")
+    # no hard minimum: Blender would silently turn -1 into 0; execute() refuses it instead
+    seed: IntProperty(name="Seed", default=0, soft_min=0, soft_max=MAX_SEED,
+                      description="Random seed, 0 or more: the same seed and song always give the same dance")
     style: StringProperty(name="Style", default="AUTO",
                           description="'AUTO' follows the music, or one of the model's style names")
     strip: StringProperty(name="Music Strip", default="",

@@ -13,14 +13,15 @@ from dataclasses import dataclass, field
 import bpy
 import numpy as np
 
-from ..core import paths, retarget_math
-from ..core.audio import decode_audio
-from ..core.cmd_generate import style_segments
+from ..core import paths
 from ..core.errors import DanceError
-from ..core.generate import generate_dance
-from ..core.lifting import lift
-from ..core.runtime import GeneratorRuntime
-from ..core.timeline import markers_to_segments
+from ..core.lift import retarget
+from ..core.lift.lifting import lift
+from ..core.motion.generate import check_seed, generate_dance
+from ..core.motion.runtime import GeneratorRuntime
+from ..core.music.decode import decode_audio
+from ..core.music.style_timeline import style_segments
+from ..core.music.timeline import markers_to_segments
 from . import avatar, compat, keying
 from .rig import describe_armature
 
@@ -114,6 +115,7 @@ def _still_there(obj):
 
 def _prepare(job, context):
     request = job.request
+    check_seed(request.seed)  # before anything is made: the built-in avatar too
     strip = find_music(compat.sequencer_scene(context), request.strip)
     job.sound_path = bpy.path.abspath(strip.sound.filepath, library=strip.sound.library)
     job.frame_start = strip.frame_start
@@ -124,9 +126,9 @@ def _prepare(job, context):
         job.created = obj
     job.armature = obj
     job.rig, job.result.bone_map = describe_armature(obj, request.bone_map_folder)
-    job.rest = retarget_math.rig_rest_joints(job.rig)
-    job.lengths = retarget_math.rig_lengths(job.rest)
-    job.frame_m, job.origin = retarget_math.canonical_frame(job.rest)
+    job.rest = retarget.rig_rest_joints(job.rig)
+    job.lengths = retarget.rig_lengths(job.rest)
+    job.frame_m, job.origin = retarget.canonical_frame(job.rest)
 
 
 def _decode(job, context):
@@ -156,8 +158,8 @@ def _lift(job, context):
 
 
 def _retarget(job, context):
-    pose = retarget_math.solve_pose(job.rig, job.joints, job.rest)
-    pose = retarget_math.ground_pose(job.rig, pose, job.lifted.foot_height, job.frame_m[:, 2])
+    pose = retarget.solve_pose(job.rig, job.joints, job.rest)
+    pose = retarget.ground_pose(job.rig, pose, job.lifted.foot_height, job.frame_m[:, 2])
     if not np.isfinite(pose.rotations).all() or not np.isfinite(pose.hips_location).all():
         raise DanceError("retargeting produced invalid rotations: check the armature's rest pose")
     job.pose = pose

@@ -3,6 +3,7 @@
 import bpy
 from bpy.props import EnumProperty, IntProperty, PointerProperty, StringProperty
 
+from ..core.motion.generate import MAX_SEED
 from . import ADDON_ID
 
 _style_items = []  # Blender needs the strings of dynamic enum items kept alive
@@ -38,8 +39,8 @@ class DanceSettings(bpy.types.PropertyGroup):
         name="Style", items=_styles,
         description="Dance style: Auto follows the music; timeline markers named after a style force it from their frame on")
     seed: IntProperty(
-        name="Seed", default=0, min=0,
-        description="Random seed: the same seed and song always give the same dance")
+        name="Seed", default=0, min=0, max=MAX_SEED,
+        description="Random seed, 0 or more: the same seed and song always give the same dance")
     target: EnumProperty(
         name="Target",
         items=[("ACTIVE", "Active Armature", "Animate the selected armature (built-in avatar, metarig/Rigify or Mixamo bone names)"),

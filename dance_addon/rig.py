@@ -1,9 +1,9 @@
-"""Reading an armature into the pure-numpy rig description core.retarget_math uses."""
+"""Reading an armature into the pure-numpy rig description core.lift.retarget uses."""
 
 import numpy as np
 
-from ..core import retarget_math
 from ..core.errors import DanceError
+from ..core.lift import retarget
 from .bone_maps import load_bone_maps
 
 
@@ -13,10 +13,10 @@ def describe_armature(obj, user_map_folder=""):
         raise DanceError("the target is not an armature: select an armature or use the built-in avatar")
     bones = list(obj.data.bones)
     names = [b.name for b in bones]
-    bone_map, roles = retarget_math.detect_bone_map(load_bone_maps(user_map_folder), names, f"armature '{obj.name}'")
+    bone_map, roles = retarget.detect_bone_map(load_bone_maps(user_map_folder), names, f"armature '{obj.name}'")
     index = {n: i for i, n in enumerate(names)}
     parents = [index[b.parent.name] if b.parent else -1 for b in bones]
     rest = np.array([np.array(b.matrix_local) for b in bones], dtype=np.float64)
     tails = np.array([tuple(b.tail_local) for b in bones], dtype=np.float64)
-    rig = retarget_math.rest_rig_from_bones(names, parents, rest, tails, roles)
+    rig = retarget.rest_rig_from_bones(names, parents, rest, tails, roles)
     return rig, bone_map["name"]

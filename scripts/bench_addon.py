@@ -5,7 +5,7 @@ Blender has started. Prints the split: decode, classify, generate, lift, retarge
         [--weights GEN.npz] [--style salsa|AUTO] [--repeat 3]
 
 Without --weights it uses assets/weights/generator.npz, or makes seeded random weights
-(core.export.random_generator_weights, needs torch) when that file is absent."""
+(core.train.export.random_generator_weights, needs torch) when that file is absent."""
 
 import argparse
 import os
@@ -35,7 +35,7 @@ def main():
     weights = args.weights or os.path.join(REPO, "assets", "weights", "generator.npz")
     if not os.path.isfile(weights):
         weights = os.path.join(root, "generator.npz")
-        subprocess.run([sys.executable, "-c", "import sys; from core.export import random_generator_weights; "
+        subprocess.run([sys.executable, "-c", "import sys; from core.train.export import random_generator_weights; "
                         "random_generator_weights(sys.argv[1], seed=0)", weights],
                        check=True, cwd=REPO, env=dict(os.environ, PYTHONPATH=REPO))
         print(f"weights: random (seeded) {weights}")
@@ -50,8 +50,8 @@ def main():
     soundfile.write(song, np.stack([audio, audio], 1).astype(np.float32), rate)
 
     t0 = time.perf_counter()
-    import bpy
-    import addon_utils
+    import bpy  # first: addon_utils is importable only once bpy is
+    import addon_utils  # noqa: I001
 
     ext_dir = os.path.join(root, "extensions")
     os.makedirs(ext_dir)

@@ -13,8 +13,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import numpy as np  # noqa: E402
 
-from core import classifier_runtime as cr  # noqa: E402
-from core import style_timeline as st  # noqa: E402
+from core.music import classifier_runtime as cr  # noqa: E402
+from core.music import style_timeline as st  # noqa: E402
 
 
 def synth_song(seconds=180.0, rate=16000, seed=0):
@@ -33,7 +33,7 @@ def main(argv=None):
     p.add_argument("--repeats", type=int, default=3)
     args = p.parse_args(argv)
     if args.audio:
-        from core.audio import decode_audio
+        from core.music.decode import decode_audio
 
         samples, rate = decode_audio(args.audio, cr.RATE)
     else:

@@ -19,11 +19,11 @@ sys.path.insert(0, ROOT)
 def timed_generation(weights, seconds, repeats):
     import numpy as np
 
-    from core.generate import generate_dance
-    from core.latent import sample_gp_noise
-    from core.runtime import FRAMES_PER_STEP, GeneratorRuntime
-    from core.smoothing import smooth_poses
-    from core.timeline import single_style
+    from core.motion.generate import generate_dance
+    from core.motion.latent import sample_gp_noise
+    from core.motion.runtime import FRAMES_PER_STEP, GeneratorRuntime
+    from core.motion.smoothing import smooth_poses
+    from core.music.timeline import single_style
 
     rt = GeneratorRuntime.load(weights)
     segments = single_style(seconds, rt.style_names[0])
@@ -54,7 +54,7 @@ def main():
     weights = args.weights or os.path.join(ROOT, "assets", "weights", "generator.npz")
     tmp = None
     if not os.path.isfile(weights):
-        from core.export import random_generator_weights
+        from core.train.export import random_generator_weights
 
         tmp = tempfile.mkdtemp()
         weights = random_generator_weights(os.path.join(tmp, "random.npz"), seed=0)

@@ -6,7 +6,7 @@ shaders then) and frames per second after it.
         [--frames 48] [--eevee-frames 6] [--resolution 640x360] [--weights GEN.npz]
 
 Without --weights it uses assets/weights/generator.npz, or seeded random weights
-(core.export.random_generator_weights, needs torch) when that file is absent. Each engine
+(core.train.export.random_generator_weights, needs torch) when that file is absent. Each engine
 runs in its own process, on 2 s of the demo song from 10 s."""
 
 import argparse
@@ -40,7 +40,7 @@ def main():
     weights = args.weights or os.path.join(REPO, "assets", "weights", "generator.npz")
     if not os.path.isfile(weights):
         weights = os.path.join(work, "generator.npz")
-        subprocess.run([sys.executable, "-c", "import sys; from core.export import random_generator_weights; "
+        subprocess.run([sys.executable, "-c", "import sys; from core.train.export import random_generator_weights; "
                         "random_generator_weights(sys.argv[1], seed=0, width=0.5)", weights],
                        check=True, cwd=REPO, env=env)
         print(f"weights: random (seeded) {weights}")

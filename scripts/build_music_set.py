@@ -1,4 +1,4 @@
-"""Render the style classifier's training music set (see core/musicset.py).
+"""Render the style classifier's training music set (see core/music/musicset.py).
 
     python scripts/build_music_set.py --out runs/music --per-class 100 --heldout-per-class 20
 
@@ -11,8 +11,8 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from core import musicset  # noqa: E402
 from core.errors import DanceError  # noqa: E402
+from core.music import musicset  # noqa: E402
 
 
 def main(argv=None):

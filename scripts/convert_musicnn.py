@@ -1,5 +1,5 @@
 """One-off conversion of a musicnn checkpoint (ISC licence, Jordi Pons / Music Technology
-Group, UPF) to the project's `.npz` weights format, for core/embedding_musicnn.py.
+Group, UPF) to the project's `.npz` weights format, for core/music/musicnn.py.
 
 The musicnn wheel on PyPI (`pip download --no-deps musicnn`) ships TensorFlow 1.x
 checkpoints (`musicnn/MSD_musicnn/.index` + `.data-00000-of-00001`). This script reads
@@ -20,8 +20,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from core import embedding_musicnn as em  # noqa: E402
 from core.errors import DanceError  # noqa: E402
+from core.music import musicnn as em  # noqa: E402
 from core.weights import save_weights  # noqa: E402
 
 TABLE_MAGIC = 0xDB4775248B80FB57

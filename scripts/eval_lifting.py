@@ -5,7 +5,7 @@ camera, normalise to body units like generated poses, lift, and compare.
         [--yaws 0,45] [--max-seconds 20] [--fps 30] [--trials 05_01,60_01,...]
         [--option NAME=VALUE ...] [--quiet]
 
-The default trials are the ones the priors (core.lifting.PRIOR_WEIGHTS) were tuned on;
+The default trials are the ones the priors (core.lift.lifting.PRIOR_WEIGHTS) were tuned on;
 check generalisation on others, e.g.
     --trials 05_02,05_08,05_14,60_02,60_09,61_06,61_10,18_15,90_30,55_25,55_27,90_31
 
@@ -23,9 +23,10 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from core import lifting  # noqa: E402
-from core.data import body25, camera as cam, cmu  # noqa: E402
+from core.data import body25, cmu  # noqa: E402
+from core.data import camera as cam  # noqa: E402
 from core.data.asf_amc import load_asf_amc  # noqa: E402
+from core.lift import lifting  # noqa: E402
 from core.skeleton import JOINT_INDEX as J  # noqa: E402
 
 LIMBS = (("RHip", "RKnee"), ("RKnee", "RAnkle"), ("LHip", "LKnee"), ("LKnee", "LAnkle"),
@@ -90,7 +91,7 @@ def main():
     ap.add_argument("--fps", type=float, default=30.0)
     ap.add_argument("--trials", default="05_01,05_05,05_10,60_01,60_05,61_03,143_35,55_12")
     ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
-                    help="override a core.lifting.LiftOptions field, e.g. --option prior=2")
+                    help="override a core.lift.lifting.LiftOptions field, e.g. --option prior=2")
     ap.add_argument("--quiet", action="store_true", help="print only the mean")
     args = ap.parse_args()
     options = {}

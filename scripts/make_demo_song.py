@@ -19,8 +19,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from core import musicset  # noqa: E402
 from core.errors import DanceError  # noqa: E402
+from core.music import musicset  # noqa: E402
 
 RATE = 44100
 PART_SECONDS = 12.5

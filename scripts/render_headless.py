@@ -26,6 +26,7 @@ sys.path.insert(0, HERE)
 sys.path.insert(0, REPO)
 
 from core.errors import DanceError  # noqa: E402  (pure Python, no bpy)
+from core.motion.generate import MAX_SEED, check_seed  # noqa: E402
 
 EXTENSION_ID = "music_to_dance"
 REPO_MODULE = "m2d_headless"
@@ -45,7 +46,8 @@ def parse_args(argv):
     p.add_argument("--engine", default="WORKBENCH",
                    help="WORKBENCH (default: fast, flat shading), EEVEE (shadows; seconds a frame without a GPU) "
                         "or CYCLES (path traced, slowest)")
-    p.add_argument("--seed", type=int, default=0, help="random seed: same seed and song, same dance (default 0)")
+    p.add_argument("--seed", type=int, default=0,
+                   help=f"random seed, 0 to {MAX_SEED} (others are refused): same seed and song, same dance (default 0)")
     p.add_argument("--style", default="auto", help="'auto' follows the music, or a style name of the model")
     p.add_argument("--fps", type=int, default=24, help="frames per second (default 24)")
     p.add_argument("--weights", default=DEFAULT_WEIGHTS, help="generator weights .npz (default assets/weights/generator.npz)")
@@ -85,6 +87,10 @@ def check_args(args):
         raise DanceError(f"--start {args.start:g}: must be 0 or more seconds")
     if not 1 <= args.fps <= 240:
         raise DanceError(f"--fps {args.fps}: use 1 to 240 frames per second")
+    try:
+        check_seed(args.seed)
+    except DanceError as exc:
+        raise DanceError(f"--seed: {exc}") from None
     match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", args.resolution)
     if not match:
         raise DanceError(f"--resolution {args.resolution}: write it as WIDTHxHEIGHT, e.g. 1280x720")

@@ -39,10 +39,10 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from core.generate import generate_dance  # noqa: E402
 from core.metrics.smoothness import mean_jerk  # noqa: E402
-from core.runtime import GeneratorRuntime  # noqa: E402
-from core.timeline import single_style  # noqa: E402
+from core.motion.generate import generate_dance  # noqa: E402
+from core.motion.runtime import GeneratorRuntime  # noqa: E402
+from core.music.timeline import single_style  # noqa: E402
 
 
 def features(clips):
@@ -121,7 +121,7 @@ def main():
                              "held-out validation trials")
     args = parser.parse_args()
     import torch  # noqa: F401  (export needs it)
-    from core.cmd_export import run as export
+    from core.cli.export import run as export
 
     val = real_windows(args.run_dir, "val")
     real = real_features(val if args.reference == "val" else real_windows(args.run_dir, "all"))

@@ -19,7 +19,7 @@ _weights = {}
 
 
 def _random_weights(path):
-    code = ("import sys; from core.export import random_generator_weights; "
+    code = ("import sys; from core.train.export import random_generator_weights; "
             f"random_generator_weights(sys.argv[1], style_names={STYLES!r}, seed=0, fps=24.0)")
     env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE", PYTHONPATH=REPO)
     subprocess.run([sys.executable, "-c", code, path], check=True, cwd=REPO, env=env, timeout=300)
@@ -64,8 +64,8 @@ def blender():
     os.makedirs(repo_dir)
     os.symlink(REPO, os.path.join(repo_dir, "music_to_dance"))
 
-    import bpy
-    import addon_utils
+    import bpy  # first: addon_utils is importable only once bpy is
+    import addon_utils  # noqa: I001
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     bpy.context.preferences.extensions.repos.new(

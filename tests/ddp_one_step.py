@@ -11,7 +11,7 @@ import torch.distributed as dist
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from core.train_gan import GanTrainer, _distributed  # noqa: E402
+from core.train.gan import GanTrainer, _distributed  # noqa: E402
 
 
 def main(out_dir, judge_mode=None):

@@ -40,7 +40,7 @@ def test_build_makes_an_installable_zip_without_dev_files(tmp_path):
     (zip_path,) = tmp_path.glob("music_to_dance-*.zip")
     names = zipfile.ZipFile(zip_path).namelist()
     assert "blender_manifest.toml" in names and "__init__.py" in names
-    assert "dance_addon/operators.py" in names and "core/lifting.py" in names
+    assert "dance_addon/operators.py" in names and "core/lift/lifting.py" in names
     assert "dance_addon/bone_maps/mixamo.json" in names
     for dev in ("tests/", "scripts/", ".venv", "runs/", "data/", ".git", "pytest.ini", "requirements.txt"):
         assert not any(n.startswith(dev) for n in names), dev

@@ -161,7 +161,7 @@ def _keys_of(bpy, rig, action):
 def test_auto_style_without_classifier_says_what_to_do(env):
     bpy, scene, rig = _setup(env)
     try:
-        import core.style_timeline  # noqa: F401
+        import core.music.style_timeline  # noqa: F401
         has_classifier = os.path.isfile(os.path.join(addon_env.REPO, "assets", "weights", "classifier.npz"))
     except ImportError:
         has_classifier = False
@@ -182,6 +182,8 @@ def test_clear_errors(env):
     bpy.ops.dance.load_music(filepath=song)
     with pytest.raises(RuntimeError, match="unknown style 'tango'"):
         bpy.ops.dance.generate(seed=0, style="tango")
+    with pytest.raises(RuntimeError, match="seed -1 is out of range"):
+        bpy.ops.dance.generate(seed=-1, style="salsa")  # refused, not silently seed 0
     addon_env.fresh_scene(bpy, weights=os.path.join(state["root"], "missing.npz"))
     bpy.ops.dance.load_music(filepath=song)
     with pytest.raises(RuntimeError, match="no generator weights at .*missing.npz"):

@@ -12,7 +12,7 @@ import zipfile
 
 import pytest
 
-from core.runtime import KIND, SUPPORTED_VERSIONS
+from core.motion.runtime import KIND, SUPPORTED_VERSIONS
 from core.weights import load_weights
 from tests import addon_env
 

@@ -4,8 +4,13 @@ import numpy as np
 import pytest
 
 from core.errors import DanceError
-from core.metrics.beats import (beat_alignment, beat_alignment_report, chance_alignment,
-                                kinematic_beats, music_beats_from_audio)
+from core.metrics.beats import (
+    beat_alignment,
+    beat_alignment_report,
+    chance_alignment,
+    kinematic_beats,
+    music_beats_from_audio,
+)
 
 FPS = 60.0
 PERIOD = 0.5  # 120 BPM
@@ -61,7 +66,7 @@ def test_report_has_both_averages_and_chance():
 
 
 def test_beats_from_audio_of_a_click_track():
-    pytest.importorskip("core.tempo")
+    pytest.importorskip("core.music.tempo")
     rate = 16000
     samples = np.zeros(rate * 10, dtype=np.float32)
     click = (np.hanning(160) * np.sin(np.arange(160) * 0.9)).astype(np.float32)

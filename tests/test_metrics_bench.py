@@ -1,8 +1,7 @@
 """`python -m core bench` times the real stages on a short synthesised song."""
 
 import pytest
-
-from core.cli import main
+from core.cli.main import main
 
 
 def test_bench_prints_a_table_of_stages(capsys):

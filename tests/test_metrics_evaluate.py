@@ -7,10 +7,10 @@ import os
 import numpy as np
 import pytest
 import soundfile
-
-from core.cli import main
-from core.metrics.lifting_error import project_to_body_units
+from core.cli.main import main
 from support import STANDING
+
+from core.metrics.lifting_error import project_to_body_units
 
 FPS = 24.0
 NAMES = ["wave", "sway"]

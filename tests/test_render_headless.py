@@ -83,7 +83,7 @@ def _run(args, timeout=240):
 @pytest.fixture(scope="module")
 def weights(tmp_path_factory):
     path = str(tmp_path_factory.mktemp("weights") / "generator.npz")
-    code = ("import sys; from core.export import random_generator_weights; "
+    code = ("import sys; from core.train.export import random_generator_weights; "
             "random_generator_weights(sys.argv[1], seed=0, width=0.5)")
     subprocess.run([sys.executable, "-c", code, path], cwd=REPO, env=ENV, check=True, timeout=300)
     return path
@@ -140,6 +140,8 @@ def test_blend_opens_as_the_render_scene(rendered):
     ({"--engine": "povray"}, "--engine"),
     ({"--seconds": "0"}, "--seconds"),
     ({"--resolution": "97x64"}, "--resolution"),
+    ({"--seed": "-1"}, "--seed"),
+    ({"--seed": "99999999999999999999999"}, "--seed"),
     ({"--style": "auto", "--classifier": "missing_classifier.npz"}, "--classifier"),
 ])
 def test_bad_input_one_line_nonzero_and_no_file(tmp_path, weights, change, setting):

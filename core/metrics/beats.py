@@ -110,8 +110,8 @@ def beat_alignment_report(music_beats, poses, fps, seed, sigma=ALIGN_SIGMA, shif
 
 
 def music_beats_from_audio(samples, rate):
-    """Beat times (s) from a real beat tracker (core.tempo, imported on use)."""
-    from .. import tempo
+    """Beat times (s) from a real beat tracker (core.music.tempo, imported on use)."""
+    from ..music import tempo
 
     result = tempo.estimate_beats(samples, rate)
     beats = getattr(result, "beats", result)

@@ -5,7 +5,7 @@ overlapping windows together).
 
 Sources: a windows .npz (keys windows, styles, style_names, fps; optional groups,
 joints3d), or a folder of CMU ASF/AMC dance trials, seen by an orthographic front
-camera (core.lifting.project). Parsed folders are cached under runs/."""
+camera (core.lift.lifting.project). Parsed folders are cached under runs/."""
 
 import hashlib
 import os
@@ -45,7 +45,7 @@ def _cache_path(folder, fps, stride):
 def load_mocap_folder(folder, fps, stride=32, progress=print):
     from ..data import asf_amc, body25, cmu
     from ..data.resample import resample
-    from ..lifting import project
+    from ..lift.lifting import project
 
     cache = _cache_path(folder, fps, stride)
     if os.path.isfile(cache):

@@ -1,6 +1,6 @@
 """An ST-GCN style classifier of 64-frame BODY_25 windows, used as the feature
 extractor of the learned FID and for GAN-train / GAN-test (the paper's protocol).
-Built from core.models' STGCNBlock on the 25-joint graph; torch is imported here only,
+Built from core.motion.models' STGCNBlock on the 25-joint graph; torch is imported here only,
 and this module is imported only by the learned-feature metrics."""
 
 import time
@@ -10,7 +10,7 @@ import torch
 from torch import nn
 
 from ..errors import DanceError
-from ..models import STGCNBlock, balanced_class_weights, mirrored_training_step, recalibrate_batch_norm
+from ..motion.models import STGCNBlock, balanced_class_weights, mirrored_training_step, recalibrate_batch_norm
 from ..skeleton import MID_HIP, MIRROR, NUM_JOINTS
 
 FEATURE_DIM = 48

@@ -52,7 +52,7 @@ def motion_statistics(windows, fps, joints3d=None):
 
 
 def lift_windows(windows, fps, target_lengths=None):
-    from ..lifting import DEFAULT_REST_JOINTS, bone_lengths, lift
+    from ..lift.lifting import DEFAULT_REST_JOINTS, bone_lengths, lift
 
     lengths = bone_lengths(DEFAULT_REST_JOINTS) if target_lengths is None else target_lengths
     return np.stack([lift(w, lengths if np.ndim(lengths) == 1 else lengths[i], fps).joints
@@ -62,7 +62,7 @@ def lift_windows(windows, fps, target_lengths=None):
 def lifting_error(windows2d, joints3d, styles, style_names, fps):
     """Lift the real 2D windows (onto the true skeleton's bone lengths) and compare with
     the motion capture they were projected from."""
-    from ..lifting import bone_lengths
+    from ..lift.lifting import bone_lengths
 
     lengths = np.median(bone_lengths(joints3d), axis=1)  # (M, 24) per window
     lifted = lift_windows(windows2d, fps, lengths)
@@ -125,7 +125,7 @@ def beat_block(dances, music_dir, seed, progress=print):
     """BAS per dance against the beats a real tracker finds in its song."""
     if not music_dir:
         return {"skipped": "no --music folder given: beat alignment needs the songs"}, []
-    from ..audio import decode_audio
+    from ..music.decode import decode_audio
 
     beats_cache, rows = {}, []
     for dance in dances:

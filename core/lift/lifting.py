@@ -1,0 +1,584 @@
+"""2D BODY_25 poses (body units) -> 3D joints on a target skeleton (numpy only).
+
+Canonical 3D frame ("avatar frame"): the avatar stands at the origin facing -Y, Z up,
+so its left side is +X. The camera of the 2D poses looks from -Y toward +Y, which makes
+the viewer's right (+x in body units) the avatar's left (+X) and image up (+y) +Z.
+
+Per bone the image-plane components come from the 2D pose, normalised by the bone's
+length in the 2D data; the missing depth component has magnitude sqrt(1 - r^2) and a
+sign chosen per limb group by a Viterbi pass over time (body priors as unary costs,
+change of the 3D direction between frames as transition cost, so a sign can switch
+only where the bone passes through the image plane). Joints are then rebuilt from the
+mid-hip with the target skeleton's bone lengths, put on the floor, and planted feet
+are locked with two-bone IK.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import DanceError
+from ..skeleton import EDGES, MID_HIP, MIRROR, NUM_JOINTS
+from ..skeleton import JOINT_INDEX as J
+
+NUM_BONES = len(EDGES)
+BONE_OF = {}  # (a, b) in either order -> edge index
+for _e, (_p, _c) in enumerate(EDGES):
+    BONE_OF[(_p, _c)] = BONE_OF[(_c, _p)] = _e
+
+
+def _hip_rooted_order():
+    """(edge, from_joint, to_joint) in breadth-first order from the mid-hip."""
+    adj = {j: [] for j in range(NUM_JOINTS)}
+    for p, c in EDGES:
+        adj[p].append(c)
+        adj[c].append(p)
+    order, seen, frontier = [], {MID_HIP}, [MID_HIP]
+    while frontier:
+        nxt = []
+        for a in frontier:
+            for b in sorted(adj[a]):
+                if b not in seen:
+                    seen.add(b)
+                    order.append((BONE_OF[(a, b)], a, b))
+                    nxt.append(b)
+        frontier = nxt
+    return tuple(order)
+
+
+ORDER = _hip_rooted_order()
+FROM = np.array([a for _, a, _ in sorted(ORDER)])  # per edge index: hip-side joint
+TO = np.array([b for _, _, b in sorted(ORDER)])  # per edge index: far joint
+
+
+def _bone(a, b):
+    return BONE_OF[(J[a], J[b])]
+
+
+# A standing human in the avatar frame, metres (1.75 m tall). Used for the joints a rig
+# has no bones for (face, heels, small toes) and as a length prior.
+DEFAULT_REST_JOINTS = np.zeros((NUM_JOINTS, 3))
+for _name, _xyz in {
+    "MidHip": (0.0, 0.0, 0.95), "Neck": (0.0, 0.0, 1.45), "Nose": (0.0, -0.10, 1.60),
+    "REye": (-0.035, -0.08, 1.64), "LEye": (0.035, -0.08, 1.64),
+    "REar": (-0.075, 0.0, 1.62), "LEar": (0.075, 0.0, 1.62),
+    "RShoulder": (-0.19, 0.0, 1.43), "RElbow": (-0.21, 0.02, 1.14), "RWrist": (-0.22, 0.0, 0.88),
+    "LShoulder": (0.19, 0.0, 1.43), "LElbow": (0.21, 0.02, 1.14), "LWrist": (0.22, 0.0, 0.88),
+    "RHip": (-0.10, 0.0, 0.93), "RKnee": (-0.11, -0.01, 0.50), "RAnkle": (-0.12, 0.02, 0.08),
+    "LHip": (0.10, 0.0, 0.93), "LKnee": (0.11, -0.01, 0.50), "LAnkle": (0.12, 0.02, 0.08),
+    "RBigToe": (-0.10, -0.16, 0.01), "RSmallToe": (-0.16, -0.14, 0.01), "RHeel": (-0.12, 0.06, 0.01),
+    "LBigToe": (0.10, -0.16, 0.01), "LSmallToe": (0.16, -0.14, 0.01), "LHeel": (0.12, 0.06, 0.01),
+}.items():
+    DEFAULT_REST_JOINTS[J[_name]] = _xyz
+
+FORESHORTENED_BONES = np.array(sorted(
+    e for e, a, b in ORDER if b in (J["Nose"], J["REye"], J["LEye"], J["REar"], J["LEar"],
+                                    J["LBigToe"], J["LSmallToe"], J["LHeel"],
+                                    J["RBigToe"], J["RSmallToe"], J["RHeel"])))
+FOOT_JOINTS = {"left": (J["LAnkle"], J["LBigToe"], J["LSmallToe"], J["LHeel"]),
+               "right": (J["RAnkle"], J["RBigToe"], J["RSmallToe"], J["RHeel"])}
+LEG_CHAINS = {"left": (J["LHip"], J["LKnee"], J["LAnkle"]), "right": (J["RHip"], J["RKnee"], J["RAnkle"])}
+
+
+def bone_lengths(joints):
+    """(..., 25, 3 or 2) joints -> (..., 24) length of each EDGES bone."""
+    joints = np.asarray(joints, dtype=np.float64)
+    return np.linalg.norm(joints[..., TO, :] - joints[..., FROM, :], axis=-1)
+
+
+def torso_length(joints):
+    joints = np.asarray(joints, dtype=np.float64)
+    return np.linalg.norm(joints[..., J["Neck"], :] - joints[..., MID_HIP, :], axis=-1)
+
+
+@dataclass
+class LiftOptions:
+    smoothness: float = 1.0  # weight of the direction change between frames
+    prior: float = 1.0  # weight of the body priors (per second of motion)
+    length_percentile: float = 95.0  # of projected lengths, estimates a bone's true 2D length
+    contact_height: float = 0.10  # torso lengths above the floor
+    contact_speed: float = 0.8  # torso lengths per second
+    # Off by default: the lowest foot is on the floor in every frame. Generated 2D
+    # poses bob up and down, and that is rarely a real jump.
+    keep_jumps: bool = False
+    jump_threshold: float = 0.15  # torso lengths above the running floor line = airborne
+    max_jump: float = 0.8  # torso lengths: the highest a jump may lift the feet
+    max_air_time: float = 0.8  # seconds: longer "flights" are noise and stay grounded
+    direction_smoothing: float = 0.08  # seconds (Gaussian sigma) on the 3D bone directions
+    lock_feet: bool = True
+    lock_blend_frames: int = 4
+
+
+@dataclass
+class Lifted:
+    joints: np.ndarray  # (N, 25, 3) avatar frame, the target skeleton's units
+    contacts: np.ndarray  # (N, 2) bool, columns (left, right)
+    signs: np.ndarray  # (N, 24) chosen depth sign of each bone (+1: far end away from the camera)
+
+    @property
+    def foot_height(self):
+        """(N,) height of the lowest foot joint: 0 on the ground, > 0 in a jump."""
+        return self.joints[:, list(FOOT_JOINTS["left"] + FOOT_JOINTS["right"]), 2].min(axis=1)
+
+
+def estimate_data_lengths(poses, percentile=95.0):
+    """True length of each bone in the 2D data's units: a high percentile of its
+    projected length (limbs are seen unforeshortened at some point), shared by left
+    and right, and never shorter than 60 % of the anthropometric prior. Face and foot
+    bones point at the camera most of the time, so they take the prior's length."""
+    proj = bone_lengths(poses)  # (N, 24)
+    est = np.percentile(proj, percentile, axis=0)
+    mirrored = np.array([BONE_OF[(MIRROR[a], MIRROR[b])] for a, b in zip(FROM, TO)])
+    est = np.maximum(est, est[mirrored])
+    torso = est[_bone("Neck", "MidHip")]
+    prior = bone_lengths(DEFAULT_REST_JOINTS) / torso_length(DEFAULT_REST_JOINTS) * torso
+    est = np.maximum(est, 0.6 * prior)
+    est[FORESHORTENED_BONES] = np.maximum(est[FORESHORTENED_BONES], prior[FORESHORTENED_BONES])
+    return est
+
+
+SCALE_BONES = np.array(sorted(BONE_OF[(J[a], J[b])] for a, b in (
+    ("Neck", "MidHip"), ("RShoulder", "RElbow"), ("LShoulder", "LElbow"), ("RElbow", "RWrist"),
+    ("LElbow", "LWrist"), ("RHip", "RKnee"), ("LHip", "LKnee"), ("RKnee", "RAnkle"), ("LKnee", "LAnkle"))))
+
+
+def _running_max(x, window):
+    half = window // 2
+    padded = np.pad(x, half, mode="edge")
+    return np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).max(axis=-1)
+
+
+def frame_scales(poses, lengths, fps):
+    """(N,) image size of the body in each frame relative to `lengths` (scaled
+    orthographic camera): no bone can look longer than it is, and some major bone is
+    nearly parallel to the image plane at any time, so the second-largest ratio of
+    projected to true length, held over half a second and smoothed, tracks the body
+    moving toward or away from the camera."""
+    ratios = bone_lengths(poses)[:, SCALE_BONES] / lengths[SCALE_BONES][None, :]
+    raw = np.sort(ratios, axis=1)[:, -2]
+    held = _running_max(raw, max(1, int(round(0.5 * fps))) | 1)
+    return np.maximum(gaussian_smooth(held, 0.25 * fps), 1e-6)
+
+
+def normalise_scale(poses, fps, percentile, data_lengths=None):
+    """Poses divided by their per-frame scale, and the data's bone lengths in those
+    units (estimated unless given). Two rounds: prior proportions, then the data's."""
+    if data_lengths is not None:
+        scales = frame_scales(poses, data_lengths, fps)
+        scales = scales / np.median(scales)
+        return poses / scales[:, None, None], data_lengths
+    torso = np.median(torso_length(poses))
+    lengths = bone_lengths(DEFAULT_REST_JOINTS) / torso_length(DEFAULT_REST_JOINTS) * torso
+    for _ in range(2):
+        scales = frame_scales(poses, lengths, fps)
+        scales = scales / np.median(scales)
+        lengths = estimate_data_lengths(poses / scales[:, None, None], percentile)
+    return poses / scales[:, None, None], lengths
+
+
+def _candidates(poses, data_lengths):
+    """Unit 3D direction of each hip-rooted bone for depth sign +1, and its |depth|:
+    (N, 24, 3) with the depth in column 1 positive, and (N, 24)."""
+    v2 = poses[:, TO, :] - poses[:, FROM, :]
+    proj = np.linalg.norm(v2, axis=-1)
+    scale = np.maximum(proj, data_lengths[None, :])
+    planar = v2 / np.maximum(scale, 1e-9)[..., None]
+    depth = np.sqrt(np.clip(1.0 - (planar ** 2).sum(-1), 0.0, 1.0))
+    dirs = np.stack([planar[..., 0], depth, planar[..., 1]], axis=-1)
+    return dirs, depth
+
+
+def _states(num_bones):
+    """(S, k) all sign combinations of k bones."""
+    s = np.arange(2 ** num_bones)[:, None] >> np.arange(num_bones)[None, :] & 1
+    return np.where(s == 1, 1.0, -1.0)
+
+
+def viterbi(unary, trans):
+    """Minimum-cost state path. unary (N, S), trans (N-1, S, S) cost of prev->next.
+    Works on a batch too: unary (G, N, S), trans (G, N-1, S, S)."""
+    single = unary.ndim == 2
+    if single:
+        unary, trans = unary[None], trans[None]
+    g, n, s = unary.shape
+    back = np.empty((g, n, s), dtype=np.int64)
+    cost = unary[:, 0].copy()
+    rows = np.arange(g)[:, None]
+    for t in range(1, n):
+        total = cost[:, :, None] + trans[:, t - 1]
+        back[:, t] = total.argmin(axis=1)
+        cost = total[rows, back[:, t], np.arange(s)[None, :]] + unary[:, t]
+    path = np.empty((g, n), dtype=np.int64)
+    path[:, -1] = cost.argmin(axis=1)
+    for t in range(n - 1, 0, -1):
+        path[:, t - 1] = back[np.arange(g), t, path[:, t]]
+    return path[0] if single else path
+
+
+def _group_dirs(dirs, bones):
+    """Directions of a group's bones for every sign state: (N, S, k, 3)."""
+    states = _states(len(bones))
+    out = np.repeat(dirs[:, None, bones, :], len(states), axis=1)
+    out[..., 1] *= states[None, :, :]
+    return out, states
+
+
+def _transition(gdirs, weight):
+    """(N-1, S, S) sum over the group's bones of |u_t(s') - u_{t-1}(s)|^2."""
+    diff = gdirs[:-1, :, None, :, :] - gdirs[1:, None, :, :, :]
+    return weight * (diff ** 2).sum(axis=(-1, -2))
+
+
+def _relu(x):
+    return np.maximum(x, 0.0)
+
+
+def _horizontal_forward(right):
+    """Forward (the way the chest faces) from a right-pointing vector: Z x right."""
+    f = np.stack([-right[..., 1], right[..., 0], np.zeros_like(right[..., 0])], axis=-1)
+    return f / np.maximum(np.linalg.norm(f, axis=-1, keepdims=True), 1e-9)
+
+
+def facing_cues(poses, lengths):
+    """(N,) signed evidence, in [-1, 1], that the body faces toward +x (viewer's right)
+    from the nose-to-ears and toes-to-heels offsets in the image."""
+    head = poses[:, J["Nose"], 0] - 0.5 * (poses[:, J["LEar"], 0] + poses[:, J["REar"], 0])
+    toes = 0.5 * ((poses[:, J["LBigToe"], 0] - poses[:, J["LHeel"], 0])
+                  + (poses[:, J["RBigToe"], 0] - poses[:, J["RHeel"], 0]))
+    head_len = lengths[_bone("Neck", "Nose")]
+    foot_len = lengths[_bone("LAnkle", "LBigToe")] + lengths[_bone("LAnkle", "LHeel")]
+    return np.clip(head / head_len, -1, 1) * 0.5 + np.clip(toes / foot_len, -1, 1) * 0.5
+
+
+def _solve_core(dirs, lengths, w_prior, w_smooth, cues):
+    """Torso, hip line and shoulder line: 8 states. Hips and shoulders are lines through
+    the mid-hip / neck, so each side takes the opposite sign of the other."""
+    b_torso, b_rh, b_lh = _bone("MidHip", "Neck"), _bone("MidHip", "RHip"), _bone("MidHip", "LHip")
+    b_rs, b_ls = _bone("Neck", "RShoulder"), _bone("Neck", "LShoulder")
+    states = _states(3)
+    n = dirs.shape[0]
+    g = np.empty((n, 8, 5, 3))
+    for k, (bone, col, sign) in enumerate(((b_torso, 0, 1), (b_rh, 1, 1), (b_lh, 1, -1),
+                                           (b_rs, 2, 1), (b_ls, 2, -1))):
+        g[:, :, k] = dirs[:, None, bone]
+        g[:, :, k, 1] *= sign * states[None, :, col]
+    hip_right = lengths[b_rh] * g[:, :, 1] - lengths[b_lh] * g[:, :, 2]
+    sh_right = lengths[b_rs] * g[:, :, 3] - lengths[b_ls] * g[:, :, 4]
+    hip_r = hip_right / np.maximum(np.linalg.norm(hip_right, axis=-1, keepdims=True), 1e-9)
+    sh_r = sh_right / np.maximum(np.linalg.norm(sh_right, axis=-1, keepdims=True), 1e-9)
+    forward = _horizontal_forward(hip_r + sh_r)
+    twist = ((hip_r - sh_r) ** 2).sum(-1)
+    lean_back = _relu(-(g[:, :, 0] * forward).sum(-1))
+    # Which way the body turns is invisible in the hip and shoulder lines alone, but
+    # the nose sits in front of the ears and the toes in front of the heels: their
+    # sideways offset in the image has the sign of the facing's x component.
+    turn = _relu(-forward[..., 0] * cues[:, None])
+    unary = w_prior * (1.0 * twist + 0.5 * lean_back + 3.0 * turn)
+    path = viterbi(unary, _transition(g, w_smooth))
+    signs = np.ones((n, NUM_BONES))
+    chosen = states[path]
+    signs[:, b_torso] = chosen[:, 0]
+    signs[:, b_rh], signs[:, b_lh] = chosen[:, 1], -chosen[:, 1]
+    signs[:, b_rs], signs[:, b_ls] = chosen[:, 2], -chosen[:, 2]
+    return signs, forward[np.arange(n), path]
+
+
+# Weights of the limb priors (costs per unit of violation); tuned on CMU trials with
+# scripts/eval_lifting.py.
+
+PRIOR_WEIGHTS = {
+    "knee_back": 4.0,  # a knee bending backward
+    "thigh_back": 0.5,  # a thigh swung more than ~17 degrees behind the body
+    "elbow_forward": 1.0,  # an elbow pointing forward (elbows bend back / out)
+    "hand_behind": 0.5,  # a hand behind the shoulder (hands mostly work in front)
+    "upper_arm_back": 0.15,  # an upper arm pointing backward at all (relaxed arms hang slightly back)
+    "upper_arm_far_back": 1.0,  # ... beyond ~45 degrees back
+    "forearm_back": 2.0,  # a forearm pointing backward: rare in CMU dance (< 10 % of frames)
+    "elbow_flexion": 0.6,  # reward: a hanging upper arm's forearm swings forward relative to it
+}
+
+
+HANGING = 0.8  # an upper arm "hangs" when its downward component exceeds this
+
+
+def _limb_groups(weights=None):
+    """(bones, prior function) for every group solved after the core. Each prior gets
+    the group's directions (N, S, k, 3), the bone lengths, and forward (N, 1, 3)."""
+    w = dict(PRIOR_WEIGHTS, **(weights or {}))
+    groups = []
+
+    def limb(upper, lower, kind):
+        bones = [_bone(*upper), _bone(*lower)]
+
+        def prior(g, lengths, fwd):
+            la, lb = lengths[bones[0]], lengths[bones[1]]
+            mid = la * g[:, :, 0]
+            end = mid + lb * g[:, :, 1]
+            end_u = end / np.maximum(np.linalg.norm(end, axis=-1, keepdims=True), 1e-9)
+            bend = mid - (mid * end_u).sum(-1, keepdims=True) * end_u
+            bend_f = (bend * fwd).sum(-1) / la
+            if kind == "leg":
+                return w["knee_back"] * _relu(-bend_f) + w["thigh_back"] * _relu(-(g[:, :, 0] * fwd).sum(-1) - 0.3)
+            upper_back = -(g[:, :, 0] * fwd).sum(-1)
+            # with the upper arm hanging, a flexed elbow brings the forearm forward
+            flexion = ((g[:, :, 1] - g[:, :, 0]) * fwd).sum(-1) * _relu(-g[:, :, 0, 2] - HANGING) / (1 - HANGING)
+            return (w["elbow_forward"] * _relu(bend_f) + w["hand_behind"] * _relu(-(end * fwd).sum(-1) / (la + lb))
+                    + w["upper_arm_back"] * _relu(upper_back) + w["upper_arm_far_back"] * _relu(upper_back - 0.7)
+                    + w["forearm_back"] * _relu(-(g[:, :, 1] * fwd).sum(-1)) - w["elbow_flexion"] * flexion)
+        return bones, prior
+
+    def facing(pairs_signs):
+        bones = [_bone(*pair) for pair, _ in pairs_signs]
+        wants = np.array([w for _, w in pairs_signs])
+
+        def prior(g, lengths, fwd):  # +1: bone should point forward, -1: backward
+            along = (g * fwd[:, :, None, :]).sum(-1)  # (N, S, k)
+            return (_relu(-along * wants[None, None, :])).sum(-1)
+        return bones, prior
+
+    for side in "RL":
+        groups.append(limb((f"{side}Hip", f"{side}Knee"), (f"{side}Knee", f"{side}Ankle"), "leg"))
+        groups.append(limb((f"{side}Shoulder", f"{side}Elbow"), (f"{side}Elbow", f"{side}Wrist"), "arm"))
+        groups.append(facing([((f"{side}Ankle", f"{side}BigToe"), 1), ((f"{side}Ankle", f"{side}Heel"), -1),
+                              ((f"{side}BigToe", f"{side}SmallToe"), 0)]))
+        groups.append(facing([((f"Nose", f"{side}Eye"), -1)]))
+        groups.append(facing([((f"{side}Eye", f"{side}Ear"), -1)]))
+    groups.append(facing([(("Neck", "Nose"), 1)]))
+    return groups
+
+
+LIMB_GROUPS = _limb_groups()
+
+
+def choose_depth_signs(dirs, lengths, fps, options, cues):
+    """(N, 24) sign per bone and (N, 3) the body's horizontal forward."""
+    w_prior = options.prior * 15.0 / float(fps)
+    signs, forward = _solve_core(dirs, lengths, w_prior, options.smoothness, cues)
+    fwd = forward[:, None, :]
+    n = dirs.shape[0]
+    max_states = 8
+    unary = np.full((len(LIMB_GROUPS), n, max_states), 1e9)
+    trans = np.full((len(LIMB_GROUPS), max(n - 1, 0), max_states, max_states), 1e9)
+    for i, (bones, prior) in enumerate(LIMB_GROUPS):
+        g, states = _group_dirs(dirs, bones)
+        s = len(states)
+        unary[i, :, :s] = w_prior * prior(g, lengths, fwd)
+        trans[i, :, :s, :s] = _transition(g, options.smoothness)
+    paths = viterbi(unary, trans)
+    for i, (bones, _) in enumerate(LIMB_GROUPS):
+        states = _states(len(bones))
+        signs[:, bones] = states[paths[i]]
+    return signs, forward
+
+
+def gaussian_smooth(x, sigma_frames, axis=0):
+    """Gaussian filter along `axis` with edge padding (numpy only)."""
+    if sigma_frames <= 0 or x.shape[axis] < 2:
+        return x
+    radius = int(np.ceil(3 * sigma_frames))
+    k = np.exp(-0.5 * (np.arange(-radius, radius + 1) / sigma_frames) ** 2)
+    k /= k.sum()
+    x = np.moveaxis(x, axis, 0)
+    padded = np.concatenate([np.repeat(x[:1], radius, 0), x, np.repeat(x[-1:], radius, 0)])
+    out = np.zeros_like(x)
+    for i, w in enumerate(k):
+        out += w * padded[i:i + len(x)]
+    return np.moveaxis(out, 0, axis)
+
+
+def signed_directions(dirs, signs, fps, smoothing_s):
+    """Unit bone directions with their chosen depth signs, smoothed over time: depth
+    from foreshortening is very sensitive to 2D noise when a bone is near the image
+    plane."""
+    u = dirs.copy()
+    u[..., 1] *= signs
+    u = gaussian_smooth(u, smoothing_s * fps)
+    return u / np.maximum(np.linalg.norm(u, axis=-1, keepdims=True), 1e-9)
+
+
+def build_joints(u, target_lengths, root):
+    """Joints from the root outward along unit directions u (N, 24, 3): (N, 25, 3)."""
+    n = u.shape[0]
+    joints = np.zeros((n, NUM_JOINTS, 3))
+    joints[:, MID_HIP] = root
+    for e, a, b in ORDER:
+        joints[:, b] = joints[:, a] + target_lengths[e] * u[:, e]
+    return joints
+
+
+def _running_percentile(x, window, q):
+    half = window // 2
+    padded = np.pad(x, half, mode="edge")
+    view = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1)
+    return np.percentile(view, q, axis=-1)
+
+
+def _box_smooth(x, width):
+    if width <= 1:
+        return x
+    kernel = np.ones(width) / width
+    padded = np.pad(x, (width // 2, width - 1 - width // 2), mode="edge")
+    return np.convolve(padded, kernel, mode="valid")
+
+
+def place_on_floor(joints, fps, torso, options):
+    """Shift each frame vertically so the lowest foot touches z = 0, except while the
+    feet are clearly above the running floor line for a short time (a jump keeps its
+    height, up to max_jump)."""
+    feet = list(FOOT_JOINTS["left"] + FOOT_JOINTS["right"])
+    low = joints[:, feet, 2].min(axis=1)
+    window = max(3, int(round(2.0 * fps)) | 1)
+    floor = _running_percentile(low, window, 10.0)
+    lift = np.minimum(np.maximum(0.0, low - floor - options.jump_threshold * torso), options.max_jump * torso)
+    for a, b in _spans(lift > 0):
+        if b - a > options.max_air_time * fps:
+            lift[a:b] = 0.0
+    if not options.keep_jumps:
+        lift[:] = 0.0
+    shift = lift - low  # lowest foot ends at `lift` (0 when grounded)
+    out = joints.copy()
+    out[:, :, 2] += shift[:, None]
+    return out
+
+
+def detect_contacts(joints, fps, torso, options):
+    """(N, 2) bool: a foot is planted when its lowest point is near the floor and it
+    moves slowly; spans shorter than 3 frames are dropped, gaps of 2 frames filled."""
+    n = joints.shape[0]
+    contacts = np.zeros((n, 2), dtype=bool)
+    for k, side in enumerate(("left", "right")):
+        foot = list(FOOT_JOINTS[side])
+        height = joints[:, foot, 2].min(axis=1)
+        centre = joints[:, foot, :2].mean(axis=1)
+        speed = np.zeros(n)
+        if n > 1:  # slower of the steps into and out of the frame
+            step = np.linalg.norm(np.diff(centre, axis=0), axis=-1) * fps
+            speed = np.minimum(np.concatenate([step[:1], step]), np.concatenate([step, step[-1:]]))
+        c = (height < options.contact_height * torso) & (speed < options.contact_speed * torso)
+        contacts[:, k] = _clean_spans(c, min_len=3, max_gap=2)
+    return contacts
+
+
+def _spans(mask):
+    """[(start, end_exclusive)] of True runs."""
+    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
+    d = np.diff(m)
+    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]))
+
+
+def _clean_spans(mask, min_len, max_gap):
+    mask = mask.copy()
+    for a, b in _spans(~mask):
+        if a > 0 and b < len(mask) and b - a <= max_gap:
+            mask[a:b] = True
+    for a, b in _spans(mask):
+        if b - a < min_len:
+            mask[a:b] = False
+    return mask
+
+
+def two_bone_ik(root, mid, end, target, len_a, len_b):
+    """New (mid, end) positions for a chain root-mid-end reaching toward `target`,
+    keeping both lengths and the old bend plane. All (N, 3)."""
+    to = target - root
+    dist = np.linalg.norm(to, axis=-1)
+    dist_c = np.clip(dist, abs(len_a - len_b) + 1e-6, len_a + len_b - 1e-6)
+    axis = to / np.maximum(dist, 1e-9)[:, None]
+    pole = mid - root
+    pole = pole - (pole * axis).sum(-1, keepdims=True) * axis
+    pole_n = np.linalg.norm(pole, axis=-1, keepdims=True)
+    fallback = np.cross(axis, np.array([1.0, 0.0, 0.0]))
+    pole = np.where(pole_n > 1e-9, pole / np.maximum(pole_n, 1e-12), fallback)
+    along = (len_a ** 2 - len_b ** 2 + dist_c ** 2) / (2.0 * dist_c)
+    height = np.sqrt(np.maximum(len_a ** 2 - along ** 2, 0.0))
+    new_mid = root + along[:, None] * axis + height[:, None] * pole
+    new_end = root + dist_c[:, None] * axis
+    return new_mid, new_end
+
+
+def lock_feet(joints, contacts, target_lengths, options):
+    """Keep each planted foot where its contact began (horizontal) and on the floor,
+    easing the correction out over a few frames after the contact ends; the leg is
+    re-solved with two-bone IK so bone lengths stay exact."""
+    out = joints.copy()
+    n = joints.shape[0]
+    blend = max(1, options.lock_blend_frames)
+    for k, side in enumerate(("left", "right")):
+        foot = list(FOOT_JOINTS[side])
+        hip, knee, ankle = LEG_CHAINS[side]
+        offset = np.zeros((n, 3))
+        for a, b in _spans(contacts[:, k]):
+            anchor = joints[a, ankle, :2]
+            offset[a:b, :2] = anchor - joints[a:b, ankle, :2]
+            offset[a:b, 2] = -joints[a:b, foot, 2].min(axis=1)
+            for i in range(1, blend + 1):
+                if b + i - 1 < n and not contacts[b + i - 1, k]:
+                    offset[b + i - 1] = offset[b - 1] * (1.0 - i / (blend + 1.0))
+        if not offset.any():
+            continue
+        target = joints[:, ankle] + offset
+        la, lb = target_lengths[BONE_OF[(hip, knee)]], target_lengths[BONE_OF[(knee, ankle)]]
+        new_knee, new_ankle = two_bone_ik(joints[:, hip], joints[:, knee], joints[:, ankle], target, la, lb)
+        moved = new_ankle - joints[:, ankle]
+        out[:, knee] = new_knee
+        out[:, ankle] = new_ankle
+        for j in foot[1:]:
+            out[:, j] = joints[:, j] + moved
+    return out
+
+
+def lift(poses, target_lengths, fps, options=None, data_lengths=None):
+    """Lift (N, 25, 2) body-unit poses to (N, 25, 3) joints in the avatar frame.
+
+    target_lengths: (24,) bone lengths of the target skeleton (its units, e.g. metres),
+    in EDGES order. data_lengths: (24,) true bone lengths in the 2D data's units, if
+    known; estimated from the poses otherwise."""
+    options = options or LiftOptions()
+    poses = np.asarray(poses, dtype=np.float64)
+    if poses.ndim != 3 or poses.shape[1:] != (NUM_JOINTS, 2) or len(poses) == 0:
+        raise DanceError(f"poses must have shape (frames, 25, 2), got {poses.shape}")
+    if not np.isfinite(poses).all():
+        raise DanceError("poses contain NaN or infinite values: regenerate the dance")
+    target_lengths = np.asarray(target_lengths, dtype=np.float64)
+    if target_lengths.shape != (NUM_BONES,) or not (target_lengths > 0).all():
+        raise DanceError("target skeleton bone lengths must be 24 positive numbers")
+    if data_lengths is not None:
+        data_lengths = np.asarray(data_lengths, dtype=np.float64)
+    shape_poses, data_lengths = normalise_scale(poses, fps, options.length_percentile, data_lengths)
+    torso_t = target_lengths[_bone("Neck", "MidHip")]
+    scale = torso_t / data_lengths[_bone("Neck", "MidHip")]
+
+    dirs, _ = _candidates(shape_poses, data_lengths)
+    signs, _ = choose_depth_signs(dirs, data_lengths, fps, options, facing_cues(shape_poses, data_lengths))
+    root = np.zeros((len(poses), 3))
+    root[:, 0] = poses[:, MID_HIP, 0] * scale
+    root[:, 2] = poses[:, MID_HIP, 1] * scale
+    u = signed_directions(dirs, signs, fps, options.direction_smoothing)
+    joints = build_joints(u, target_lengths, root)
+    joints = place_on_floor(joints, fps, torso_t, options)
+    contacts = detect_contacts(joints, fps, torso_t, options)
+    if options.lock_feet:
+        joints = lock_feet(joints, contacts, target_lengths, options)
+    return Lifted(joints=joints, contacts=contacts, signs=signs)
+
+
+def project(joints3d, torso=None):
+    """The camera model of the body-unit space: orthographic view from -Y, x = X,
+    y = Z, scaled so the median torso is 1 and the first mid-hip is the origin."""
+    joints3d = np.asarray(joints3d, dtype=np.float64)
+    p = joints3d[..., [0, 2]]
+    if torso is None:
+        torso = np.median(np.linalg.norm(p[:, J["Neck"]] - p[:, MID_HIP], axis=-1))
+    return (p - p[0, MID_HIP]) / torso
+
+
+def foot_skating(joints, contacts, fps):
+    """Mean horizontal speed (units per second) of the feet while in contact."""
+    speeds = []
+    for k, side in enumerate(("left", "right")):
+        ankle = FOOT_JOINTS[side][0]
+        v = np.linalg.norm(np.diff(joints[:, ankle, :2], axis=0), axis=-1) * fps
+        both = contacts[1:, k] & contacts[:-1, k]
+        speeds.append(v[both])
+    allv = np.concatenate(speeds)
+    return float(allv.mean()) if len(allv) else 0.0

@@ -1,0 +1,108 @@
+"""From a duration, a style timeline and a seed to a sequence of 2D poses:
+GP noise -> numpy generator -> body units -> smoothing -> the requested fps."""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..data import normalise
+from ..errors import DanceError
+from ..music.timeline import frame_styles, step_styles
+from .latent import sample_gp_noise
+from .runtime import FRAMES_PER_STEP
+from .smoothing import smooth_poses
+
+MIN_DURATION = 0.5
+DEFAULT_FPS = 24.0
+MAX_SEED = 2**31 - 1  # the largest value Blender's integer fields hold, so a seed means the same everywhere
+MIN_FPS, MAX_FPS = 1.0, 240.0
+
+
+def check_seed(seed):
+    """The seed as an int, or one clear DanceError: seeds are whole numbers 0 to MAX_SEED."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) <= MAX_SEED:
+        raise DanceError(f"seed {seed} is out of range: use a whole number from 0 to {MAX_SEED}")
+    return int(seed)
+
+
+def check_fps(fps):
+    """The frame rate as a float, or one clear DanceError."""
+    try:
+        value = float(fps)
+    except (TypeError, ValueError):
+        raise DanceError(f"fps {fps!r} is not a number: use {MIN_FPS:g} to {MAX_FPS:g} frames per second") from None
+    if not (MIN_FPS <= value <= MAX_FPS):
+        raise DanceError(f"fps {value:g} is out of range: use {MIN_FPS:g} to {MAX_FPS:g} frames per second")
+    return value
+
+
+@dataclass
+class Dance:
+    poses: np.ndarray  # (N, 25, 2) float32, body units (x viewer's right, y up, torso lengths)
+    styles: np.ndarray  # (N,) style id per frame
+    style_names: list
+    fps: float
+    seed: int
+    duration: float
+
+    def save(self, path):
+        """Write the `python -m core generate` output file."""
+        np.savez(
+            path,
+            poses=self.poses.astype(np.float32),
+            fps=np.float64(self.fps),
+            styles=self.styles.astype(np.int64),
+            style_names=np.array(self.style_names),
+            seed=np.int64(self.seed),
+            duration=np.float64(self.duration),
+        )
+
+
+def to_body_units(poses, normalisation):
+    """Invert the training normalisation recorded in the weights' metadata."""
+    method = normalisation.get("method")
+    if method not in normalise.METHODS:
+        raise DanceError(f"unknown normalisation '{method}' in the generator's metadata")
+    return normalise.to_body_units(poses, method)
+
+
+def resample_frames(poses, fps_in, fps_out, num_frames):
+    """Linear interpolation of an already smooth sequence onto a new frame rate."""
+    if fps_in == fps_out and len(poses) >= num_frames:
+        return poses[:num_frames]
+    t_out = np.arange(num_frames) / float(fps_out)
+    src = np.clip(t_out * fps_in, 0, len(poses) - 1)
+    lo = np.floor(src).astype(np.int64)
+    hi = np.minimum(lo + 1, len(poses) - 1)
+    frac = (src - lo)[:, None, None].astype(poses.dtype)
+    return poses[lo] * (1 - frac) + poses[hi] * frac
+
+
+def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True):
+    """Generate a dance of `duration` seconds. `segments`: the style timeline (list of
+    core.music.timeline.Segment). Same seed and inputs give the same poses, bit for bit."""
+    duration = float(duration)
+    if not math.isfinite(duration) or duration < MIN_DURATION:
+        raise DanceError(f"the music is {duration:.2f} s long; a dance needs at least {MIN_DURATION} s")
+    fps_out = check_fps(runtime.fps if fps is None else fps)
+    seed = check_seed(seed)
+    model_fps = runtime.fps
+    model_frames = math.ceil(duration * model_fps)
+    steps = max(1, math.ceil(model_frames / FRAMES_PER_STEP))
+    ids_model = frame_styles(segments, steps * FRAMES_PER_STEP, model_fps, runtime.style_names)
+    noise = sample_gp_noise(steps, runtime.noise_channels, rng=seed)
+    raw = runtime.forward(noise, step_styles(ids_model, FRAMES_PER_STEP, steps))
+    poses = to_body_units(raw[:model_frames + 1], runtime.meta.get("normalisation", {"method": "root_window"}))
+    if smooth:
+        poses = smooth_poses(poses, model_fps)
+    n_out = max(1, int(round(duration * fps_out)))
+    poses = resample_frames(poses, model_fps, fps_out, n_out).astype(np.float32)
+    return Dance(
+        poses=poses,
+        styles=frame_styles(segments, n_out, fps_out, runtime.style_names),
+        style_names=list(runtime.style_names),
+        fps=fps_out,
+        seed=seed,
+        duration=duration,
+    )

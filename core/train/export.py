@@ -1,0 +1,51 @@
+"""Torch -> `.npz` export of a trained Generator (needs torch; inference does not)."""
+
+from ..errors import DanceError
+from ..motion.runtime import KIND, SUPPORTED_VERSIONS
+from ..weights import save_weights
+
+DEFAULT_NORMALISATION = {"method": "root_window"}
+
+
+def generator_meta(generator, style_names, fps=24.0, normalisation=None, extra=None):
+    from ..motion.latent import ORDER, SIGMA, STEP_SPACING
+
+    if len(style_names) != generator.num_styles:
+        raise DanceError(f"{len(style_names)} style names for a generator with {generator.num_styles} styles")
+    meta = {
+        "kind": KIND,
+        "architecture_version": int(getattr(generator, "version", SUPPORTED_VERSIONS[-1])),
+        "width": float(generator.width),
+        "style_names": list(style_names),
+        "fps": float(fps),
+        "frames_per_step": 16,
+        "noise_channels": int(generator.noise_channels),
+        "normalisation": dict(normalisation or DEFAULT_NORMALISATION),
+        "latent": {"sigma": SIGMA, "step_spacing": STEP_SPACING, "order": ORDER},
+    }
+    meta.update(extra or {})
+    return meta
+
+
+def export_generator(generator, path, style_names, fps=24.0, normalisation=None, extra=None):
+    arrays = {
+        name: tensor.detach().cpu().numpy()
+        for name, tensor in generator.state_dict().items()
+        if not name.endswith(("num_batches_tracked", ".A", ".mask"))
+    }
+    save_weights(path, arrays, generator_meta(generator, style_names, fps, normalisation, extra))
+    return path
+
+
+def random_generator_weights(path, style_names=("ballet", "salsa", "pop"), seed=0, width=1.0, fps=24.0):
+    """Export an untrained (Xavier-initialised, seeded) generator: for tests and for
+    checking a pipeline before trained weights exist."""
+    import torch
+
+    from ..motion.models import Generator, xavier_init
+
+    torch.manual_seed(seed)
+    generator = Generator(len(style_names), width=width)
+    xavier_init(generator)
+    generator.eval()
+    return export_generator(generator, path, style_names, fps=fps, extra={"trained": False})

@@ -1,0 +1,695 @@
+"""`python -m core train gan`: the paper's adversarial training, made reproducible.
+
+BCE adversarial loss + 100 x L1 to real clips of the same style, label smoothing
+(real targets U[0.7, 1.2], fake U[0, 0.3]), Adam for G (2e-3, betas 0.5/0.999), one D
+step per G step, class-balanced sampling, GP-noise limb augmentation.
+Every random draw derives from (seed, epoch), so a run resumed from its per-epoch
+checkpoint continues exactly as if it had never stopped. `torchrun` gives
+DistributedDataParallel (gloo on CPU, nccl on CUDA).
+
+The L1 term. The paper pairs each generated clip with a random real clip of its style
+("paired"). Its minimiser ignores the noise: the per-style median clip, and with weight
+100 the generator collapses onto it (measured on CMU: generated pose spread across
+seeds 0.0005 vs 0.4 real, by epoch 5). "nearest" (default) instead draws K noise
+candidates per real clip, generates them without gradients and trains only the one
+closest to that real clip (implicit maximum-likelihood estimation), so outputs are
+pushed to cover the real clips rather than their mean. K = 1 falls back to the
+nearest generated clip within the batch.
+
+The discriminator. The paper's SGD at 2e-4 barely learns against an L1-driven G (its
+loss stayed at 1.36-1.5, chance is 1.39, over 36 epochs), so the adversarial term did
+nothing; Adam 2e-4 is the default, `--d-optimizer sgd` the paper's.
+
+The style term (`--style-weight W`, not in the paper). A classifier of real motion
+(core.train.style_judge, trained on the training split when the run starts, saved in every
+checkpoint) labels each generated clip; W x its cross-entropy against the clip's style is
+added to the generator loss, because the conditional discriminator alone let one style's
+dances look like another's. `--judge-filter binomial` low-passes the judge's input properly
+before it drops every 2nd frame; the default box4 leaks 8-10 Hz, and the frozen-judge model
+learned to please its judge partly with jitter there. `--judge-mode adversarial` keeps
+training the judge during the run, with a class "generated" for the generator's clips (one
+judge step per G step, after D's), so the generator is pushed towards clips that look like
+real motion of their style to a network that keeps learning what generated clips look like
+(the shipped model's recipe; the judge is frozen by default).
+
+The jerk term (`--jerk-weight W`, not in the paper): W x |log| of each generated clip's jerk
+power over its matched real clip's. The raw generator output had 12-30 times the jerk power
+of the real clips it was matched to (mean log excess 2.5 without, 3.4 with the style term;
+two random real clips of a style: 0.7).
+
+The spectrum term (`--spectrum-weight W`, not in the paper): W x the symmetric KL divergence
+between the share of velocity power per frequency band of the generated clips of a style
+(pooled over the batch) and that of all training windows of the style. Shares, not
+powers, so it corrects where the motion's energy sits (the raw generator put about half of
+it above 8 Hz, real dances 0.5-4.4 %) without rewarding stillness, which the jerk term did.
+Measured in the model card: weight 0.25 brings jerk and foot skating to the real level but
+loses pop's recognition at the CPU budget, so it is off by default.
+"""
+
+import contextlib
+import json
+import math
+import os
+import shutil
+import sys
+import time
+
+import numpy as np
+
+from ..atomic import write_atomically
+from ..errors import DanceError
+from ..motion.latent import sample_gp_noise
+from ..skeleton import LIMBS
+from .style_judge import JUDGE_FILTERS, JUDGE_MODES
+
+L1_WEIGHT = 100.0
+CANDIDATES = 8  # noise samples searched per real clip by the "nearest" L1 term
+# what runs saved before a setting existed were trained with, so --resume still matches them;
+# also the trainer's defaults for these settings
+SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "judge_mode": "frozen",
+                                "jerk_weight": 0.0, "spectrum_weight": 0.0}
+SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
+SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
+CHECKPOINT = "checkpoint.pt"
+LOG = "log.jsonl"
+LIMB_NOISE_STD = 2.6 / 35.0  # ~1/35 of the pose size (box diagonal ~2.6 torso lengths)
+# Front-biased cameras. Side and back views (yaw 90, 180) make the same dance appear with
+# either left-right order; the L1 term then averages them into poses with zero shoulder
+# and hip width (measured: generated shoulder width 0.01 torso lengths, so the lifted
+# avatar stood side-on). The lifter reads generated poses as seen from the front.
+FRONT_YAWS = (0, 20, -20, 40, -40)
+
+
+def add_train_parser(sub):
+    p = sub.add_parser("gan", help="train the motion generator/discriminator")
+    p.add_argument("--data", required=True, help="motion data folder (CMU asf/amc, BVH tree, or the paper's dataset)")
+    p.add_argument("--styles", nargs="+", default=None, help="styles to train (default: all found)")
+    p.add_argument("--out", required=True, help="run folder: checkpoint.pt, log.jsonl, config.json")
+    p.add_argument("--epochs", type=int, default=500)
+    p.add_argument("--batch-size", type=int, default=8)
+    p.add_argument("--windows-per-epoch", type=int, default=2000, help="class-balanced draws per epoch")
+    p.add_argument("--width", type=float, default=1.0, help="channel width multiplier (1.0 = paper size)")
+    p.add_argument("--normalisation", choices=["root_window", "bbox"], default="root_window")
+    p.add_argument("--fps", type=float, default=24.0)
+    p.add_argument("--stride", type=int, default=16, help="window stride in frames (temporal-shift augmentation)")
+    p.add_argument("--reconstruction", choices=["nearest", "paired"], default="nearest",
+                   help="L1 term: to the nearest generated clip per real clip (default), or the paper's random pairing")
+    p.add_argument("--l1-weight", type=float, default=L1_WEIGHT)
+    p.add_argument("--candidates", type=int, default=CANDIDATES,
+                   help="nearest L1: noise samples tried per real clip, the closest one is trained (1 = "
+                        "nearest within the batch)")
+    p.add_argument("--d-optimizer", choices=["adam", "sgd"], default="adam",
+                   help="discriminator optimiser: Adam 2e-4 (default) or the paper's SGD 2e-4")
+    p.add_argument("--yaws", default=",".join(str(y) for y in FRONT_YAWS),
+                   help="virtual camera yaws in degrees from the dancer's facing, comma-separated (3D sources)")
+    p.add_argument("--architecture", type=int, choices=[2, 3], default=2,
+                   help="generator architecture: 2 (per-node biases, default) or 3 (also per-node up-sampling gains)")
+    p.add_argument("--style-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: cross-entropy of a style classifier (trained "
+                        "on the training split at the start of the run) on generated clips; 0 = off, the paper")
+    p.add_argument("--judge-filter", choices=list(JUDGE_FILTERS), default="box4",
+                   help="low-pass of the style judge's input before it takes every 2nd frame: box4 (4-frame means, "
+                        "the default; leaks 8-10 Hz) or binomial (blocks it)")
+    p.add_argument("--judge-mode", choices=list(JUDGE_MODES), default="frozen",
+                   help="frozen: the style judge stays as trained on real motion; adversarial (the shipped model's recipe): "
+                        "it gains a class 'generated' and keeps learning real clips' styles and to spot generated "
+                        "ones during the run, so the generator cannot keep fooling one fixed network")
+    p.add_argument("--jerk-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: |log| of each generated clip's jerk (third "
+                        "difference) power over its matched real clip's; 0 = off")
+    p.add_argument("--spectrum-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: symmetric KL divergence between the generated and "
+                        "the training windows' shares of velocity power per frequency band, per style; 0 = off")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
+    p.add_argument("--cache", default=None, help="folder for the prepared-windows cache (default RUN/cache)")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
+    p.add_argument("--keep-every", type=int, default=0,
+                   help="also keep every Nth epoch's checkpoint as RUN/epochs/epN.pt, for choosing the epoch to "
+                        "ship on validation data (scripts/select_checkpoint.py); 0 keeps only the latest")
+    p.add_argument("--resume", action="store_true", help="continue from RUN/checkpoint.pt")
+    p.set_defaults(run=run)
+
+
+class Progress:
+    """A one-line progress bar on stderr: epoch, step, losses, elapsed, estimate."""
+
+    def __init__(self, total_steps, enabled=True, budget_seconds=None, stream=None, first_step=0):
+        self.total = total_steps
+        self.first = first_step  # a resumed run: the steps before it took none of this run's time
+        self.budget = budget_seconds  # --max-minutes: the run ends by then, whatever the epoch count
+        self.start = time.time()
+        self.enabled = enabled
+        self.stream = stream or sys.stderr
+        # a terminal gets one line redrawn twice a second; a log file a new line a minute
+        self.interactive = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.every = 0.5 if self.interactive else 60.0
+        self._last = 0.0
+
+    def update(self, epoch, step, losses, final=False):
+        now = time.time()
+        if not self.enabled or (not final and now - self._last < self.every):
+            return
+        self._last = now
+        frac = step / max(1, self.total)
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        elapsed = now - self.start
+        done = step - self.first
+        eta = elapsed * (self.total - step) / done if done > 0 else float("nan")
+        if self.budget is not None:
+            eta = min(eta, max(0.0, self.budget - elapsed))
+        text = " ".join(f"{k} {v:.3f}" for k, v in losses.items())
+        line = f"epoch {epoch} [{bar}] {step}/{self.total} {text} {elapsed:.0f}s eta {eta:.0f}s"
+        if self.interactive:
+            self.stream.write(f"\r{line} " + ("\n" if final else ""))
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+
+def jerk_power(clips):
+    """(B, T, 25, 2) -> (B,): mean squared third difference over frames and joints."""
+    return (clips.diff(n=3, dim=1) ** 2).sum(dim=-1).mean(dim=(1, 2))
+
+
+def jerk_mismatch(torch, fake, real):
+    """The jerk term (--jerk-weight): mean over clips of |log| of fake[i]'s jerk power over
+    real[i]'s (its matched real clip, same style). Two-sided, because a one-sided penalty
+    (jerk above the real clip's only) froze the dances: real clips range from still to
+    sharp, the generator cannot tell which one it is matched to, so it went under all of
+    them (weight 3, epoch 10: speed a quarter of real, jerk a fifth). The minimiser of the
+    two-sided term is the median real jerk. In logs, because a fresh generator's jerk is
+    ~10^4 times the real one's and a plain ratio swamped every other loss. A tenth of the
+    real batch's mean power is added to both, so nearly still real clips do not make the
+    ratio explode."""
+    real_power = jerk_power(real).detach()
+    floor = 0.1 * real_power.mean()
+    return torch.log((jerk_power(fake) + floor) / (real_power + floor)).abs().mean()
+
+
+def band_matrix(torch, frames, fps, device=None):
+    """(frequency bins of a `frames`-long velocity rfft, bands) 0/1 matrix of SPECTRUM_BAND_EDGES_HZ."""
+    freqs = torch.fft.rfftfreq(frames, d=1.0 / fps)
+    edges = torch.tensor(SPECTRUM_BAND_EDGES_HZ[1:], dtype=freqs.dtype)
+    band = torch.bucketize(freqs, edges, right=True)
+    return torch.nn.functional.one_hot(band, len(SPECTRUM_BAND_EDGES_HZ)).to(torch.float32).to(device)
+
+
+def velocity_band_power(torch, clips, fps):
+    """(B, T, 25, 2) -> (B, bands): Hann-windowed power of the joint velocities per band,
+    summed over joints and axes. The mean velocity (steady travel) is removed first."""
+    v = clips.diff(dim=1)
+    v = v - v.mean(dim=1, keepdim=True)
+    window = torch.hann_window(v.shape[1], periodic=False, dtype=v.dtype, device=v.device)
+    power = (torch.fft.rfft(v * window[None, :, None, None], dim=1).abs() ** 2).sum(dim=(2, 3))
+    return power @ band_matrix(torch, v.shape[1], fps, v.device)
+
+
+def band_shares(power):
+    return power / power.sum(dim=-1, keepdim=True).clamp_min(1e-12)
+
+
+def style_spectra(torch, windows, styles, num_styles, fps, chunk=1024):
+    """(num_styles, bands): each style's share of velocity power per band over all its windows."""
+    total = torch.zeros(num_styles, len(SPECTRUM_BAND_EDGES_HZ), dtype=torch.float64)
+    for start in range(0, len(windows), chunk):
+        power = velocity_band_power(torch, torch.from_numpy(windows[start:start + chunk]), fps).double()
+        total.index_add_(0, torch.from_numpy(styles[start:start + chunk]), power)
+    return band_shares(total).float()
+
+
+def spectrum_mismatch(torch, fake, styles, reference, fps):
+    """The spectrum term (--spectrum-weight): for each style in the batch, the symmetric KL
+    divergence sum_b (g_b - r_b) log(g_b / r_b) between the generated clips' pooled band
+    shares g and the style's reference shares r; averaged over the styles present. (A mean
+    |log g_b / r_b| over bands was tried first: it is cheap to pile the power into one wrong
+    band, whose log ratio barely moves, and on a test set that is what training did.)"""
+    power = velocity_band_power(torch, fake, fps)
+    terms = []
+    for s in torch.unique(styles):
+        shares = band_shares(power[styles == s].sum(dim=0))
+        ref = reference[s]
+        log_ratio = torch.log((shares + SPECTRUM_FLOOR) / (ref + SPECTRUM_FLOOR))
+        terms.append(((shares - ref) * log_ratio).sum())
+    return torch.stack(terms).mean()
+
+
+def limb_noise(rng, batch, frames):
+    """Smooth GP displacements (batch, frames, 25, 2) on elbow/wrist and knee/ankle pairs."""
+    out = np.zeros((batch, frames, 25, 2), dtype=np.float32)
+    steps = max(2, frames // 16)
+    for chain in LIMBS.values():
+        coarse = rng.standard_normal((batch, 2, steps)).astype(np.float32)
+        t = np.linspace(0, steps - 1, frames)
+        smooth = np.stack([np.stack([np.interp(t, np.arange(steps), coarse[b, d]) for d in range(2)], -1)
+                           for b in range(batch)])
+        for joint in chain[1:]:  # elbow+wrist, knee+ankle move together
+            out[:, :, joint] += LIMB_NOISE_STD * smooth
+    return out
+
+
+def balanced_indices(rng, styles, num_styles, count):
+    """`count` window indices, each style equally likely, uniform within a style."""
+    by_style = [np.nonzero(styles == s)[0] for s in range(num_styles)]
+    present = [s for s in range(num_styles) if len(by_style[s])]
+    picks = rng.choice(present, size=count)
+    return np.array([by_style[s][rng.integers(len(by_style[s]))] for s in picks], dtype=np.int64)
+
+
+def _distributed():
+    import torch.distributed as dist
+
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world <= 1:
+        return None
+    if not dist.is_initialized():
+        import torch
+
+        dist.init_process_group(backend="nccl" if torch.cuda.is_available() else "gloo")
+    return dist
+
+
+class GanTrainer:
+    def __init__(self, windows, styles, style_names, config, device="cpu", dist=None):
+        import torch
+
+        from ..motion.models import Discriminator, Generator, xavier_init
+
+        self.torch = torch
+        self.windows = windows.astype(np.float32)
+        self.styles = styles.astype(np.int64)
+        self.style_names = list(style_names)
+        self.config = {**SETTINGS_BEFORE_THEY_EXISTED, **config}
+        self.device = torch.device(device)
+        self.dist = dist
+        self.rank = dist.get_rank() if dist else 0
+        self.world = dist.get_world_size() if dist else 1
+        torch.manual_seed(config["seed"])
+        self.G = Generator(len(style_names), width=config["width"], version=config.get("architecture", 2)).to(self.device)
+        self.D = Discriminator(len(style_names), width=config["width"]).to(self.device)
+        xavier_init(self.G)
+        xavier_init(self.D)
+        self.g_opt = torch.optim.Adam(self.G.parameters(), lr=2e-3, betas=(0.5, 0.999))
+        if config.get("d_optimizer", "sgd") == "adam":
+            self.d_opt = torch.optim.Adam(self.D.parameters(), lr=2e-4, betas=(0.5, 0.999))
+        else:
+            self.d_opt = torch.optim.SGD(self.D.parameters(), lr=2e-4)
+        self.G_train, self.D_train = self.G, self.D
+        self.judge = None  # the style judge of --style-weight, trained by train_style_judge()
+        self.judge_opt = None  # --judge-mode adversarial: the judge keeps learning during the run
+        self.spectrum_reference = None
+        if self.config["spectrum_weight"] > 0:
+            self.spectrum_reference = style_spectra(torch, self.windows, self.styles, len(style_names),
+                                                    config.get("fps", 24.0)).to(self.device)
+        if dist:
+            from torch.nn.parallel import DistributedDataParallel as DDP
+
+            ids = [self.device.index] if self.device.type == "cuda" else None
+            self.G_train = DDP(self.G, device_ids=ids)
+            self.D_train = DDP(self.D, device_ids=ids)
+        self.epoch = 0
+
+    # -- state ---------------------------------------------------------------
+    def state(self):
+        return {
+            "epoch": self.epoch,
+            "G": self.G.state_dict(),
+            "D": self.D.state_dict(),
+            "g_opt": self.g_opt.state_dict(),
+            "d_opt": self.d_opt.state_dict(),
+            "config": self.config,
+            "style_names": self.style_names,
+            **({"judge": self.judge.state_dict()} if self.judge is not None else {}),
+            **({"judge_opt": self.judge_opt.state_dict()} if self.judge_opt is not None else {}),
+        }
+
+    def load_state(self, state):
+        from ..motion.models import architecture_of
+
+        saved = architecture_of(state["G"])
+        if saved != self.G.version:
+            raise DanceError(f"this checkpoint holds generator architecture {saved}, the run is set up for "
+                             f"{self.G.version}: resume with --architecture {saved}")
+        self.G.load_state_dict(state["G"])
+        self.D.load_state_dict(state["D"])
+        self.g_opt.load_state_dict(state["g_opt"])
+        self.d_opt.load_state_dict(state["d_opt"])
+        self.epoch = int(state["epoch"])
+        if self.config["style_weight"] > 0:
+            from .style_judge import build_judge, freeze
+
+            if "judge" not in state:
+                raise DanceError("this checkpoint was trained without --style-weight: resume without it")
+            judge = build_judge(len(self.style_names), input_filter=self.config["judge_filter"])
+            if self.config["judge_mode"] == "adversarial":
+                self._set_adversarial_judge(judge, state["judge"])
+                self.judge_opt.load_state_dict(state["judge_opt"])
+            else:
+                judge.load_state_dict(state["judge"])
+                self.judge = freeze(judge).to(self.device)
+
+    def train_style_judge(self, log=None):
+        """Train the style judge on this run's training windows (seeded; once per run,
+        it is saved with every checkpoint)."""
+        from .style_judge import train_judge
+
+        self.judge = train_judge(self.windows, self.styles, len(self.style_names), seed=self.config["seed"],
+                                 augment=limb_noise, log=log,
+                                 input_filter=self.config["judge_filter"]).to(self.device)
+        if self.config["judge_mode"] == "adversarial":
+            self._set_adversarial_judge(self.judge)
+        return self.judge
+
+    def _set_adversarial_judge(self, judge, saved=None):
+        from .style_judge import JUDGE_LEARNING_RATE, add_generated_class
+
+        self.judge = add_generated_class(judge)
+        if saved is not None:
+            self.judge.load_state_dict(saved)
+        self.judge.to(self.device)
+        self.judge_opt = self.torch.optim.Adam(self.judge.parameters(), lr=JUDGE_LEARNING_RATE, betas=(0.5, 0.999))
+
+    def judge_step(self, real, fake, styles):
+        """One step of the adversarial judge: real clips are their style, generated ones
+        the class after the styles. Gradients are averaged over ranks, so every rank keeps
+        the same judge. Returns the loss."""
+        torch = self.torch
+        ce = torch.nn.functional.cross_entropy
+        generated = torch.full_like(styles, len(self.style_names))
+        self.judge_opt.zero_grad(set_to_none=True)
+        loss = ce(self.judge(real), styles) + ce(self.judge(fake.detach()), generated)
+        loss.backward()
+        if self.dist:
+            for p in self.judge.parameters():
+                self.dist.all_reduce(p.grad)
+                p.grad /= self.world
+        self.judge_opt.step()
+        return loss.item()
+
+    # -- one step --------------------------------------------------------------
+    def step(self, real, real_styles, noise, rng):
+        torch = self.torch
+        bce = torch.nn.functional.binary_cross_entropy_with_logits
+        b = real.shape[0]
+        real = torch.from_numpy(real).to(self.device)
+        frame_styles = torch.from_numpy(real_styles).to(self.device)[:, None].expand(b, real.shape[1])
+        step_styles = frame_styles[:, :: real.shape[1] // noise.shape[2]]
+        noise = torch.from_numpy(noise).to(self.device)
+        matched = noise.shape[0] > b  # per-clip candidates: keep the one closest to its real clip
+        if matched:
+            noise = self.closest_candidates(noise, real, step_styles)
+        real_target = torch.from_numpy(rng.uniform(0.7, 1.2, b).astype(np.float32)).to(self.device)
+        fake_target = torch.from_numpy(rng.uniform(0.0, 0.3, b).astype(np.float32)).to(self.device)
+
+        fake = self.G_train(noise, step_styles)
+        self.d_opt.zero_grad(set_to_none=True)
+        d_loss = bce(self.D_train(real, frame_styles), real_target) + bce(
+            self.D_train(fake.detach(), frame_styles), fake_target)
+        d_loss.backward()
+        self.d_opt.step()
+
+        self.g_opt.zero_grad(set_to_none=True)
+        adv = bce(self.D_train(fake, frame_styles), torch.ones(b, device=self.device))
+        l1 = self.reconstruction(fake, real, frame_styles[:, 0], matched)
+        g_loss = adv + self.config.get("l1_weight", L1_WEIGHT) * l1
+        losses = {"d": d_loss.item(), "g_adv": adv.item(), "l1": l1.item()}
+        if self.judge_opt is not None:
+            losses["judge"] = self.judge_step(real, fake, frame_styles[:, 0])
+        if self.judge is not None:
+            style = torch.nn.functional.cross_entropy(self.judge(fake), frame_styles[:, 0])
+            g_loss = g_loss + self.config["style_weight"] * style
+            losses["style"] = style.item()
+        if self.config["jerk_weight"] > 0:
+            jerk = jerk_mismatch(torch, fake, real)
+            g_loss = g_loss + self.config["jerk_weight"] * jerk
+            losses["jerk"] = jerk.item()
+        if self.spectrum_reference is not None:
+            spectrum = spectrum_mismatch(torch, fake, frame_styles[:, 0], self.spectrum_reference,
+                                         self.config.get("fps", 24.0))
+            g_loss = g_loss + self.config["spectrum_weight"] * spectrum
+            losses["spectrum"] = spectrum.item()
+        g_loss.backward()
+        self.g_opt.step()
+        bad = [k for k, v in losses.items() if not math.isfinite(v)]
+        if bad:
+            raise DanceError(f"training diverged at epoch {self.epoch}: loss {bad[0]} is {losses[bad[0]]}; "
+                             "lower the learning rate or check the data")
+        return losses
+
+    @contextlib.contextmanager
+    def search_mode(self):
+        """Generator forward passes that neither train nor perturb it: dropout off,
+        batch norm on batch statistics but its running statistics left untouched."""
+        torch = self.torch
+        norms = [m for m in self.G.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+        drops = [m for m in self.G.modules() if isinstance(m, torch.nn.Dropout) and m.training]
+        saved = [(m.momentum, m.num_batches_tracked.clone()) for m in norms]
+        for m in norms:
+            m.momentum = 0.0
+        for m in drops:
+            m.eval()
+        try:
+            with torch.no_grad():
+                yield
+        finally:
+            for m, (momentum, tracked) in zip(norms, saved):
+                m.momentum = momentum
+                m.num_batches_tracked.copy_(tracked)
+            for m in drops:
+                m.train()
+
+    def closest_candidates(self, noise, real, step_styles):
+        """noise (B*K, C, T), K candidates per real clip -> (B, C, T): for each real clip the
+        candidate whose generated clip is closest to it (implicit maximum-likelihood
+        estimation)."""
+        torch = self.torch
+        b = real.shape[0]
+        k = noise.shape[0] // b
+        with self.search_mode():
+            cand = self.G(noise, step_styles.repeat_interleave(k, dim=0)).view(b, k, *real.shape[1:])
+            pick = (cand - real[:, None]).abs().sum(dim=-1).mean(dim=(2, 3)).argmin(dim=1)  # (B,)
+        return noise.view(b, k, *noise.shape[1:])[torch.arange(b, device=noise.device), pick]
+
+    def reconstruction(self, fake, real, styles, matched=False):
+        """Mean L1 (paper: sum over x, y; mean over joints and frames) between real and
+        generated clips, paired at random or by nearest neighbour within a style.
+        `matched`: fake[i] was already chosen for real[i] by the candidate search."""
+        if matched or self.config.get("reconstruction", "nearest") == "paired":
+            return (fake - real).abs().sum(dim=-1).mean()
+        b = fake.shape[0]
+        dist = (real[:, None] - fake[None, :]).abs().sum(dim=-1).mean(dim=(2, 3))  # (real, fake)
+        other_style = styles[:, None] != styles[None, :]
+        dist = dist.masked_fill(other_style, float("inf"))
+        return dist.min(dim=1).values.mean() if b else dist.sum()
+
+    def epoch_batches(self, epoch):
+        """Deterministic batches for an epoch: (real, styles, noise, rng) per step, this rank's share."""
+        cfg = self.config
+        rng = np.random.default_rng([cfg["seed"], epoch])
+        count = cfg["windows_per_epoch"] - cfg["windows_per_epoch"] % (cfg["batch_size"] * self.world)
+        idx = balanced_indices(rng, self.styles, len(self.style_names), count)
+        steps = len(idx) // (cfg["batch_size"] * self.world)
+        frames = self.windows.shape[1]
+        candidates = cfg.get("candidates", 1) if cfg.get("reconstruction", "nearest") == "nearest" else 1
+        for s in range(steps):
+            step_rng = np.random.default_rng([cfg["seed"], epoch, s, self.rank])
+            start = (s * self.world + self.rank) * cfg["batch_size"]
+            batch = idx[start:start + cfg["batch_size"]]
+            real = self.windows[batch] + limb_noise(step_rng, len(batch), frames)
+            noise = sample_gp_noise(frames // 16, self.G.noise_channels, rng=step_rng,
+                                    batch=len(batch) * max(1, candidates))
+            yield real, self.styles[batch], noise, step_rng
+        return steps
+
+    def train_epoch(self, progress=None):
+        torch = self.torch
+        epoch = self.epoch
+        torch.manual_seed(self.config["seed"] * 100003 + epoch)  # dropout draws
+        self.G.train()
+        self.D.train()
+        totals = {}
+        n = 0
+        steps = self.steps_per_epoch()
+        for real, styles, noise, rng in self.epoch_batches(epoch):
+            losses = self.step(real, styles, noise, rng)
+            n += 1
+            for k, v in losses.items():
+                totals[k] = totals.get(k, 0.0) + v
+            if progress:
+                progress.update(epoch + 1, epoch * steps + n, {k: v / n for k, v in totals.items()})
+        self.epoch += 1
+        return {k: v / max(1, n) for k, v in totals.items()}
+
+    def steps_per_epoch(self):
+        cfg = self.config
+        return (cfg["windows_per_epoch"] // (cfg["batch_size"] * self.world))
+
+    # -- validation --------------------------------------------------------------
+    def validate(self, val_windows, val_styles, seed=12345):
+        """L1 to a random real clip of the same style (the training term) and the mean
+        joint speed of generated vs real clips per style, in body units per frame."""
+        torch = self.torch
+        if val_windows is None or len(val_windows) == 0:
+            return {}
+        self.G.eval()
+        rng = np.random.default_rng(seed)
+        report = {}
+        with torch.no_grad():
+            for s, name in enumerate(self.style_names):
+                real = val_windows[val_styles == s]
+                if not len(real):
+                    continue
+                count = min(32, len(real))
+                noise = sample_gp_noise(real.shape[1] // 16, self.G.noise_channels, rng=rng, batch=count)
+                st = torch.full((count, noise.shape[2]), s, dtype=torch.long, device=self.device)
+                fake = self.G(torch.from_numpy(noise).to(self.device), st).cpu().numpy()
+                pick = real[rng.integers(len(real), size=count)]
+                report[name] = {
+                    "l1": float(np.abs(fake - pick).sum(-1).mean()),
+                    "speed_generated": float(np.linalg.norm(np.diff(fake, axis=1), axis=-1).mean()),
+                    "speed_real": float(np.linalg.norm(np.diff(real, axis=1), axis=-1).mean()),
+                    "pose_std_generated": float(fake.std(axis=0).mean()),
+                    "pose_std_real": float(real.std(axis=0).mean()),
+                }
+        return report
+
+
+def save_checkpoint(trainer, run_dir):
+    state = trainer.state()
+    return write_atomically(os.path.join(run_dir, CHECKPOINT), lambda tmp: trainer.torch.save(state, tmp))
+
+
+def load_checkpoint(path):
+    import torch
+
+    if os.path.isdir(path):
+        path = os.path.join(path, CHECKPOINT)
+    elif not os.path.exists(path) and os.path.exists(path + ".pt"):
+        path = path + ".pt"
+    if not os.path.isfile(path):
+        raise DanceError(f"no checkpoint at {path}: give a run folder or its {CHECKPOINT}")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise DanceError(f"cannot read checkpoint {path}: {exc}") from None
+
+
+def parse_yaws(text):
+    try:
+        yaws = tuple(float(y) for y in str(text).split(",") if y.strip())
+    except ValueError:
+        raise DanceError(f"--yaws must be comma-separated degrees, e.g. 0,20,-20; got '{text}'") from None
+    if not yaws:
+        raise DanceError("--yaws needs at least one angle")
+    return yaws
+
+
+def _load_data(args, cache_dir):
+    from ..data.dataset import build_motion_windows
+
+    common = dict(styles=args.styles, fps=args.fps, normalisation=args.normalisation,
+                  seed=args.seed, stride=args.stride, cache_dir=cache_dir, yaws=parse_yaws(args.yaws))
+    train = build_motion_windows(args.data, split="train", **common)
+    val = build_motion_windows(args.data, split="val", **common)
+    return train, val
+
+
+def _prepare_style_judge(trainer, val, run_dir, rank):
+    """Train the run's style judge (every rank the same, seeded) and log its recall on the
+    validation windows: the most the style loss can teach."""
+    from .style_judge import judge_accuracy
+
+    say = (lambda text: print(text, file=sys.stderr)) if rank == 0 else None
+    trainer.train_style_judge(log=say)
+    if rank != 0 or not len(val.windows):
+        return
+    recall = judge_accuracy(trainer.judge, val.windows, val.styles)
+    named = {val.style_names[s]: round(r, 3) for s, r in recall.items()}
+    print(f"style judge recall on the validation windows: {named}", file=sys.stderr)
+    with open(os.path.join(run_dir, LOG), "a") as f:
+        f.write(json.dumps({"style_judge_val_recall": named}) + "\n")
+
+
+def run(args):
+    import torch
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    for option, weight in (("--style-weight", args.style_weight), ("--jerk-weight", args.jerk_weight),
+                           ("--spectrum-weight", args.spectrum_weight)):
+        if weight < 0:
+            raise DanceError(f"{option} must be 0 (off) or positive, got {weight}")
+    if args.judge_mode != "frozen" and args.style_weight <= 0:
+        raise DanceError(f"--judge-mode {args.judge_mode} is the style judge's: give it with --style-weight W (W > 0)")
+    if args.candidates < 1:
+        raise DanceError(f"--candidates must be 1 or more, got {args.candidates}")
+    dist = _distributed()
+    rank = dist.get_rank() if dist else 0
+    os.makedirs(args.out, exist_ok=True)
+    ckpt_path = os.path.join(args.out, CHECKPOINT)
+    if os.path.exists(ckpt_path) and not args.resume:
+        raise DanceError(f"{args.out} already holds a run: pass --resume to continue it, or choose another --out")
+    train, val = _load_data(args, args.cache or os.path.join(args.out, "cache"))
+    if args.style_weight > 0 and len(np.unique(train.styles)) < 2:
+        raise DanceError(f"--style-weight needs training windows of at least 2 styles, {args.data} gives "
+                         f"{', '.join(train.style_names)}: add styles or leave --style-weight out")
+    config = {
+        "seed": args.seed, "batch_size": args.batch_size, "windows_per_epoch": args.windows_per_epoch,
+        "width": args.width, "normalisation": args.normalisation, "fps": args.fps, "stride": args.stride,
+        "data": os.path.abspath(args.data), "styles": list(train.style_names),
+        "reconstruction": args.reconstruction, "l1_weight": args.l1_weight, "yaws": list(parse_yaws(args.yaws)),
+        "candidates": args.candidates, "d_optimizer": args.d_optimizer, "architecture": args.architecture,
+        "style_weight": args.style_weight, "judge_filter": args.judge_filter, "judge_mode": args.judge_mode,
+        "jerk_weight": args.jerk_weight,
+        "spectrum_weight": args.spectrum_weight,
+    }
+    if torch.cuda.is_available():
+        local = int(os.environ.get("LOCAL_RANK", "0"))
+        device = f"cuda:{local}"
+        torch.cuda.set_device(local)
+    else:
+        device = "cpu"
+    trainer = GanTrainer(train.windows, train.styles, train.style_names, config, device=device, dist=dist)
+    if args.resume:
+        state = load_checkpoint(ckpt_path)
+        saved = {**SETTINGS_BEFORE_THEY_EXISTED, **state["config"]}
+        if saved != config:
+            diff = sorted(k for k in config if saved.get(k) != config[k])
+            raise DanceError(f"--resume with different settings than the run in {args.out}: {', '.join(diff)}")
+        trainer.load_state(state)
+    if rank == 0:
+        with open(os.path.join(args.out, "config.json"), "w") as f:
+            json.dump(config, f, indent=2)
+        print(f"training on {len(train.windows)} windows ({', '.join(train.style_names)}), "
+              f"{len(val.windows)} validation windows, device {device}, world {trainer.world}", file=sys.stderr)
+    if args.style_weight > 0 and not args.resume:
+        _prepare_style_judge(trainer, val, args.out, rank)
+    start = time.time()
+    progress = Progress(args.epochs * trainer.steps_per_epoch(), enabled=rank == 0,
+                        first_step=trainer.epoch * trainer.steps_per_epoch(),
+                        budget_seconds=args.max_minutes * 60 if args.max_minutes else None)
+    while trainer.epoch < args.epochs:
+        t0 = time.time()
+        losses = trainer.train_epoch(progress)
+        if rank == 0:
+            path = save_checkpoint(trainer, args.out)
+            if args.keep_every and trainer.epoch % args.keep_every == 0:
+                os.makedirs(os.path.join(args.out, "epochs"), exist_ok=True)
+                shutil.copyfile(path, os.path.join(args.out, "epochs", f"ep{trainer.epoch}.pt"))
+            record = {"epoch": trainer.epoch, "seconds": round(time.time() - t0, 2), **losses}
+            if trainer.epoch % 5 == 0 or trainer.epoch == args.epochs:
+                record["val"] = trainer.validate(val.windows, val.styles)
+            with open(os.path.join(args.out, LOG), "a") as f:
+                f.write(json.dumps(record) + "\n")
+        if args.max_minutes and time.time() - start > args.max_minutes * 60:
+            if rank == 0:
+                print(f"\nstopping after epoch {trainer.epoch}: --max-minutes {args.max_minutes} reached",
+                      file=sys.stderr)
+            break
+    if rank == 0:
+        progress.update(trainer.epoch, trainer.epoch * trainer.steps_per_epoch(), losses if trainer.epoch else {},
+                        final=True)
+        print(f"checkpoint: {ckpt_path}", file=sys.stderr)
+    if dist:
+        dist.destroy_process_group()
+    return 0

@@ -1,0 +1,325 @@
+import json
+import os
+import socket
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from support import STANDING
+
+from core.train.gan import (
+    GanTrainer,
+    balanced_indices,
+    band_shares,
+    jerk_mismatch,
+    jerk_power,
+    load_checkpoint,
+    save_checkpoint,
+    spectrum_mismatch,
+    style_spectra,
+    velocity_band_power,
+)
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def tiny_data(seed=0, count=32):
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 2 * np.pi, 64)[None, :, None, None]
+    base = rng.normal(0, 1, (1, 1, 25, 2))
+    windows = base + 0.3 * np.sin(t + rng.uniform(0, 6, (count, 1, 25, 2)))
+    return windows.astype(np.float32), np.arange(count) % 3
+
+
+CONFIG = {"seed": 3, "batch_size": 4, "windows_per_epoch": 8, "width": 0.25}
+
+
+def test_training_lowers_the_l1_term():
+    torch.set_num_threads(1)
+    windows, styles = tiny_data()
+    trainer = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, windows_per_epoch=16))
+    first = trainer.train_epoch()["l1"]
+    for _ in range(4):
+        last = trainer.train_epoch()["l1"]
+    assert last < 0.85 * first
+
+
+def test_resume_reproduces_the_same_weights(tmp_path):
+    torch.set_num_threads(1)
+    windows, styles = tiny_data(1)
+    straight = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
+    for _ in range(3):
+        straight.train_epoch()
+
+    interrupted = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
+    interrupted.train_epoch()
+    save_checkpoint(interrupted, tmp_path)
+    del interrupted
+    resumed = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
+    resumed.load_state(load_checkpoint(str(tmp_path)))
+    assert resumed.epoch == 1
+    resumed.train_epoch()
+    resumed.train_epoch()
+    for (name, a), b in zip(straight.G.state_dict().items(), resumed.G.state_dict().values()):
+        assert torch.equal(a, b), name
+    for a, b in zip(straight.D.state_dict().values(), resumed.D.state_dict().values()):
+        assert torch.equal(a, b)
+
+
+def test_class_balanced_sampling():
+    styles = np.array([0] * 1000 + [1] * 50 + [2] * 10)
+    idx = balanced_indices(np.random.default_rng(0), styles, 3, 3000)
+    counts = np.bincount(styles[idx], minlength=3)
+    assert (np.abs(counts - 1000) < 100).all()
+
+
+def test_diverging_loss_is_an_error_not_a_skip():
+    from core.errors import DanceError
+
+    windows, styles = tiny_data()
+    windows[:] = np.nan
+    trainer = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
+    with pytest.raises(DanceError, match="diverged"):
+        trainer.train_epoch()
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("judge_mode", [[], ["adversarial"]], ids=["no_judge", "adversarial_judge"])
+def test_ddp_one_step_with_two_cpu_processes(tmp_path, judge_mode):
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT)
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_addr=127.0.0.1",
+           f"--master_port={_free_port()}", os.path.join(ROOT, "tests", "ddp_one_step.py"), str(tmp_path), *judge_mode]
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    a, b = np.load(tmp_path / "rank0.npy"), np.load(tmp_path / "rank1.npy")
+    assert np.array_equal(a, b)  # gradients were averaged: both ranks hold the same model (and judge)
+
+
+def test_nearest_reconstruction_rewards_covering_the_real_clips_not_their_mean():
+    windows, styles = tiny_data()
+    trainer = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, reconstruction="nearest"))
+    real = torch.from_numpy(windows[:6])
+    same = torch.zeros(6, dtype=torch.long)
+    covering = real[torch.tensor([1, 0, 3, 2, 5, 4])]  # every real clip has an exact generated match
+    collapsed = real.median(dim=0).values.expand_as(real)  # one clip, the minimiser of random pairing
+    assert trainer.reconstruction(covering, real, same) < 1e-6
+    assert trainer.reconstruction(collapsed, real, same) > 0.1
+    # clips of another style are never matched
+    assert trainer.reconstruction(covering, real, torch.tensor([0, 1, 0, 1, 0, 1])) > 0.1
+    paired = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, reconstruction="paired"))
+    assert paired.reconstruction(covering, real, same) > paired.reconstruction(collapsed, real, same)
+
+
+def test_candidate_search_picks_the_closest_sample_and_leaves_the_generator_untouched():
+    from core.motion.latent import sample_gp_noise
+
+    torch.set_num_threads(1)
+    windows, styles = tiny_data()
+    trainer = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, candidates=5))
+    trainer.G.train()
+    noise = torch.from_numpy(sample_gp_noise(4, trainer.G.noise_channels, rng=np.random.default_rng(0), batch=2 * 5))
+    step_styles = torch.tensor([[0] * 4, [2] * 4])
+    before = {k: v.clone() for k, v in trainer.G.state_dict().items()}
+    with trainer.search_mode():
+        clips = trainer.G(noise, step_styles.repeat_interleave(5, dim=0)).view(2, 5, 64, 25, 2)
+    real = torch.stack([clips[0, 3], clips[1, 1]]) + 1e-4  # close to candidates 3 and 1
+    picked = trainer.closest_candidates(noise, real, step_styles)
+    assert torch.equal(picked, noise.view(2, 5, *noise.shape[1:])[torch.tensor([0, 1]), torch.tensor([3, 1])])
+    for k, v in trainer.G.state_dict().items():  # no running statistic moved
+        assert torch.equal(v, before[k]), k
+    assert all(m.training for m in trainer.G.modules() if isinstance(m, torch.nn.Dropout))  # dropout back on
+
+
+def test_training_with_candidates_lowers_the_l1_term_and_resumes_identically(tmp_path):
+    torch.set_num_threads(1)
+    windows, styles = tiny_data(2)
+    config = dict(CONFIG, windows_per_epoch=16, candidates=4, d_optimizer="adam")
+    trainer = GanTrainer(windows, styles, ["a", "b", "c"], config)
+    assert isinstance(trainer.d_opt, torch.optim.Adam)
+    first = trainer.train_epoch()["l1"]
+    save_checkpoint(trainer, tmp_path)
+    for _ in range(4):
+        last = trainer.train_epoch()["l1"]
+    assert last < 0.85 * first
+    resumed = GanTrainer(windows, styles, ["a", "b", "c"], config)
+    resumed.load_state(load_checkpoint(str(tmp_path)))
+    for _ in range(4):
+        resumed.train_epoch()
+    for a, b in zip(trainer.G.state_dict().values(), resumed.G.state_dict().values()):
+        assert torch.equal(a, b)
+
+
+def _paper_layout_dataset(root, clips_per_style=3, frames=120):
+    """The original dataset's layout: <root>/<style>/<clip>/data/<frame>.npy, 15 fps, y down."""
+    rng = np.random.default_rng(0)
+    for s, style in enumerate(["ballet", "michael", "salsa"]):
+        for c in range(clips_per_style):
+            folder = root / style / f"clip{c}" / "data"
+            folder.mkdir(parents=True)
+            phase = rng.uniform(0, 6)
+            for f in range(frames):
+                pose = np.stack([300.0 + 200.0 * STANDING[:, 0], 400.0 - 200.0 * STANDING[:, 2]], -1)  # pixels, y down
+                pose[4, 0] += 40.0 * np.sin(0.2 * (s + 1) * f + phase)  # each style waves its own way
+                np.save(folder / f"{f:05d}.npy", pose.astype(np.float32))
+
+
+def test_train_gan_command_keeps_epochs_logs_and_resumes(tmp_path):
+    _paper_layout_dataset(tmp_path / "data")
+    out = tmp_path / "run"
+    base = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path / "data"), "--out", str(out),
+            "--batch-size", "4", "--windows-per-epoch", "8", "--width", "0.25", "--threads", "1",
+            "--candidates", "2", "--keep-every", "1", "--style-weight", "1"]
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT)
+    r = subprocess.run(base + ["--epochs", "1"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    again = subprocess.run(base + ["--epochs", "2"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert again.returncode != 0 and "--resume" in again.stderr and "Traceback" not in again.stderr
+    r = subprocess.run(base + ["--epochs", "2", "--resume"], cwd=ROOT, env=env, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert sorted(os.listdir(out / "epochs")) == ["ep1.pt", "ep2.pt"]
+    log = [json.loads(line) for line in open(out / "log.jsonl")]
+    assert set(log[0]["style_judge_val_recall"]) == {"ballet", "michael", "salsa"}  # trained once, not on resume
+    log = log[1:]
+    assert [rec["epoch"] for rec in log] == [1, 2] and "val" in log[-1] and "style" in log[-1]
+    assert "judge" in load_checkpoint(str(out))
+    assert load_checkpoint(str(out / "epochs" / "ep1.pt"))["epoch"] == 1
+    assert load_checkpoint(str(out))["config"]["styles"] == ["ballet", "michael", "salsa"]
+
+
+def test_resuming_with_another_architecture_is_a_clear_error():
+    from core.errors import DanceError
+
+    windows, styles = tiny_data()
+    v3 = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, architecture=3))
+    assert any(name.endswith("node_gain") for name in v3.G.state_dict())
+    with pytest.raises(DanceError, match="architecture 3.*--architecture 3"):
+        GanTrainer(windows, styles, ["a", "b", "c"], CONFIG).load_state(v3.state())
+
+
+def test_progress_in_a_log_file_is_one_line_a_minute_not_carriage_returns():
+    import io
+
+    from core.train.gan import Progress
+
+    stream = io.StringIO()
+    progress = Progress(100, stream=stream)
+    for step in range(1, 51):
+        progress.update(1, step, {"l1": 0.5})
+    progress.update(1, 50, {"l1": 0.4}, final=True)
+    lines = stream.getvalue().splitlines()
+    assert "\r" not in stream.getvalue() and len(lines) == 2
+    assert lines[0].startswith("epoch 1 [") and "1/100" in lines[0] and "l1 0.400" in lines[1]
+
+
+def test_style_weight_with_one_style_is_one_clear_line(tmp_path):
+    _paper_layout_dataset(tmp_path / "data")
+    cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path / "data"), "--styles", "salsa",
+           "--out", str(tmp_path / "run"), "--epochs", "1", "--width", "0.25", "--threads", "1",
+           "--style-weight", "2"]
+    r = subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT),
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0 and "Traceback" not in r.stderr
+    assert "--style-weight" in r.stderr and "salsa" in r.stderr
+
+
+def test_jerk_term_is_zero_for_the_real_jerk_and_grows_with_jitter_and_with_stillness():
+    windows, _ = tiny_data(count=4)
+    real = torch.from_numpy(windows)
+    assert jerk_mismatch(torch, real, real).item() == 0.0
+    alternating = torch.tensor([1.0, -1.0]).repeat(32)[None, :, None, None]
+    small = jerk_mismatch(torch, real + 0.01 * alternating, real).item()
+    large = jerk_mismatch(torch, real + 0.05 * alternating, real).item()
+    assert 0 < small < large
+    # a frozen dance is penalised too: a one-sided term let the generator stand still
+    still = real[:, :1].expand_as(real)
+    assert jerk_mismatch(torch, still, real).item() > 1.0
+
+
+def trained_with_and_without(extra, epochs):
+    """Two tiny trainers, the second with the `extra` settings, trained side by side: their last
+    epoch's losses and their clips for the same 16 noise draws."""
+    torch.set_num_threads(1)
+    from core.motion.latent import sample_gp_noise
+
+    windows, styles = tiny_data(count=48)
+    config = dict(CONFIG, windows_per_epoch=16, candidates=2)
+    plain = GanTrainer(windows, styles, ["a", "b", "c"], config)
+    other = GanTrainer(windows, styles, ["a", "b", "c"], dict(config, **extra))
+    for _ in range(epochs):
+        losses_plain, losses_other = plain.train_epoch(), other.train_epoch()
+    noise = torch.from_numpy(sample_gp_noise(4, plain.G.noise_channels, rng=np.random.default_rng(0), batch=16))
+    step_styles = torch.from_numpy(styles[:16])[:, None].expand(16, 4)
+    with plain.search_mode(), other.search_mode():
+        return losses_plain, losses_other, plain.G(noise, step_styles), other.G(noise, step_styles)
+
+
+def test_training_with_the_jerk_term_lowers_the_generated_jerk():
+    losses_plain, losses, plain, smooth = trained_with_and_without({"jerk_weight": 20.0}, epochs=4)
+    assert "jerk" in losses and "jerk" not in losses_plain
+    assert jerk_power(smooth).mean().item() < 0.5 * jerk_power(plain).mean().item()  # measured 0.33
+
+
+@pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight"])
+def test_negative_loss_weight_is_one_clear_line(tmp_path, option):
+    cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
+           option, "-1"]
+    r = subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT),
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0 and "Traceback" not in r.stderr and option in r.stderr
+
+
+def high_band_share(clips):
+    """Share of velocity power above 6 Hz at 24 fps (the last two bands)."""
+    power = velocity_band_power(torch, clips, 24.0)
+    return (power[:, -2:].sum() / power.sum()).item()
+
+
+def test_velocity_bands_put_a_sine_in_its_band_and_a_frame_to_frame_flicker_in_the_last():
+    t = torch.arange(64, dtype=torch.float32) / 24.0
+    slow = torch.sin(2 * np.pi * 1.5 * t)[None, :, None, None].expand(1, 64, 25, 2)
+    shares = band_shares(velocity_band_power(torch, slow, 24.0))[0]
+    assert shares[1] > 0.9  # 1-2 Hz
+    flicker = torch.tensor([1.0, -1.0]).repeat(32)[None, :, None, None].expand(1, 64, 25, 2)
+    assert high_band_share(flicker) > 0.99
+
+
+def test_spectrum_term_is_zero_for_the_reference_grows_with_jitter_and_ignores_amplitude():
+    windows, styles = tiny_data(count=12)
+    reference = style_spectra(torch, windows, styles, 3, 24.0)
+    real, labels = torch.from_numpy(windows), torch.from_numpy(styles)
+    assert spectrum_mismatch(torch, real, labels, reference, 24.0).item() == pytest.approx(0.0, abs=1e-5)
+    alternating = torch.tensor([1.0, -1.0]).repeat(32)[None, :, None, None]
+    small = spectrum_mismatch(torch, real + 0.01 * alternating, labels, reference, 24.0).item()
+    large = spectrum_mismatch(torch, real + 0.05 * alternating, labels, reference, 24.0).item()
+    assert 0 < small < large
+    # shares, not powers: a dance shrunk towards stillness is not rewarded (the jerk term froze dances)
+    centre = real.mean(dim=1, keepdim=True)
+    shrunk = centre + 0.1 * (real - centre)
+    assert spectrum_mismatch(torch, shrunk, labels, reference, 24.0).item() == pytest.approx(0.0, abs=1e-5)
+
+
+def test_training_with_the_spectrum_term_moves_power_out_of_the_high_bands():
+    losses_plain, losses, plain, shaped = trained_with_and_without({"spectrum_weight": 20.0}, epochs=6)
+    assert "spectrum" in losses and "spectrum" not in losses_plain
+    assert high_band_share(shaped) < 0.6 * high_band_share(plain)  # measured 0.43
+
+
+def test_progress_estimate_of_a_resumed_run_counts_only_its_own_steps(monkeypatch):
+    import io
+
+    from core.train import gan as train_gan
+
+    clock = iter([1000.0, 1010.0])  # created, then 10 s later
+    monkeypatch.setattr(train_gan.time, "time", lambda: next(clock))
+    stream = io.StringIO()
+    progress = train_gan.Progress(100, stream=stream, first_step=50)
+    progress.update(6, 60, {"l1": 0.5})  # 10 steps in 10 s, 40 left
+    assert "eta 40s" in stream.getvalue()
