@@ -9,7 +9,9 @@ import numpy as np
 from ..data import normalise
 from ..errors import DanceError
 from ..music.timeline import frame_styles, step_styles
+from .foot_contact import lock_feet
 from .latent import sample_gp_noise
+from .output_filter import apply_output_filter
 from .runtime import FRAMES_PER_STEP
 from .smoothing import smooth_poses
 
@@ -79,9 +81,10 @@ def resample_frames(poses, fps_in, fps_out, num_frames):
     return poses[lo] * (1 - frac) + poses[hi] * frac
 
 
-def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True):
+def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foot_lock=True):
     """Generate a dance of `duration` seconds. `segments`: the style timeline (list of
-    core.music.timeline.Segment). Same seed and inputs give the same poses, bit for bit."""
+    core.music.timeline.Segment). `foot_lock`: hold planted feet still in 2D
+    (core.motion.foot_contact). Same seed and inputs give the same poses, bit for bit."""
     duration = float(duration)
     if not math.isfinite(duration) or duration < MIN_DURATION:
         raise DanceError(f"the music is {duration:.2f} s long; a dance needs at least {MIN_DURATION} s")
@@ -93,9 +96,14 @@ def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True):
     ids_model = frame_styles(segments, steps * FRAMES_PER_STEP, model_fps, runtime.style_names)
     noise = sample_gp_noise(steps, runtime.noise_channels, rng=seed)
     raw = runtime.forward(noise, step_styles(ids_model, FRAMES_PER_STEP, steps))
+    if runtime.filter_taps is not None:
+        # trained through this filter: it is part of the model, so it runs whatever `smooth` says
+        raw = apply_output_filter(raw, ids_model, runtime.filter_taps)
     poses = to_body_units(raw[:model_frames + 1], runtime.meta.get("normalisation", {"method": "root_window"}))
-    if smooth:
+    if smooth and runtime.filter_taps is None:
         poses = smooth_poses(poses, model_fps)
+    if foot_lock:
+        poses, _ = lock_feet(poses, model_fps)
     n_out = max(1, int(round(duration * fps_out)))
     poses = resample_frames(poses, model_fps, fps_out, n_out).astype(np.float32)
     return Dance(

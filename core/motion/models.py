@@ -11,6 +11,7 @@ from torch import nn
 
 from ..skeleton import NUM_JOINTS
 from .graph import K_PARTITIONS, LEVELS, sampling_mask
+from .output_filter import reflection_plan
 from .runtime import scaled
 
 # 2: generator blocks add a learnable bias per node and channel after the graph conv.
@@ -100,10 +101,31 @@ class STGCNBlock(nn.Module):
         return self.act(y) if self.final_activation else y
 
 
-class Generator(nn.Module):
-    """GP noise (B, C_noise, T) + style id per latent step (B, T) -> poses (B, 16T, 25, 2)."""
+class OutputFilter(nn.Module):
+    """The fixed per-style low-pass of core.motion.output_filter as the generator's last,
+    non-learned layer (a buffer, no parameters), so every training loss scores the motion
+    the numpy runtime ships. Same odd-reflected ends as apply_output_filter."""
 
-    def __init__(self, num_styles, width=1.0, version=ARCHITECTURE_VERSION):
+    def __init__(self, taps):
+        super().__init__()
+        self.register_buffer("taps", torch.as_tensor(np.asarray(taps, dtype=np.float32)))
+
+    def forward(self, poses, frame_styles):
+        """poses (B, T, V, D), frame_styles (B, T) -> filtered (B, T, V, D)."""
+        k = self.taps.shape[1]
+        anchor, source, gain, sign = reflection_plan(poses.shape[1], k // 2)
+        as_tensor = lambda a, dtype: torch.as_tensor(a, dtype=dtype, device=poses.device)  # noqa: E731
+        gain, sign = as_tensor(gain, poses.dtype)[:, None, None], as_tensor(sign, poses.dtype)[:, None, None]
+        padded = gain * poses[:, as_tensor(anchor, torch.long)] + sign * poses[:, as_tensor(source, torch.long)]
+        windows = padded.unfold(1, k, 1)  # (B, T, V, D, k)
+        return torch.einsum("btvdk,btk->btvd", windows, self.taps[frame_styles])
+
+
+class Generator(nn.Module):
+    """GP noise (B, C_noise, T) + style id per latent step (B, T) -> poses (B, 16T, 25, 2).
+    With `filter_taps` (styles, K) the output passes through the fixed OutputFilter."""
+
+    def __init__(self, num_styles, width=1.0, version=ARCHITECTURE_VERSION, filter_taps=None):
         super().__init__()
         if version not in ARCHITECTURE_VERSIONS:
             raise ValueError(f"the torch Generator builds architecture versions {ARCHITECTURE_VERSIONS}, not {version}")
@@ -130,6 +152,7 @@ class Generator(nn.Module):
         self.up11_25 = GraphSampling(11, 25, gain(c(32)))
         self.block6 = STGCNBlock(c(32), c(16), 25, 7, node_bias=True)
         self.out = STGCNBlock(c(16), 2, 25, 7, final_activation=False, node_bias=True)
+        self.output_filter = None if filter_taps is None else OutputFilter(filter_taps)
 
     def forward(self, noise, step_styles):
         style = self.style_embedding(step_styles).permute(0, 2, 1)  # (B, E, T)
@@ -141,7 +164,10 @@ class Generator(nn.Module):
         x = self.drop5(self.block5(self.tup3(x)))
         x = self.block6(self.up11_25(self.tup4(x)))
         x = self.out(x)  # (B, 2, 16T, 25)
-        return x.permute(0, 2, 3, 1)
+        poses = x.permute(0, 2, 3, 1)
+        if self.output_filter is not None:
+            poses = self.output_filter(poses, step_styles.repeat_interleave(FRAMES_PER_STEP, dim=1))
+        return poses
 
 
 class Discriminator(nn.Module):
@@ -183,6 +209,12 @@ class Discriminator(nn.Module):
 def architecture_of(generator_state):
     """The architecture version of a Generator state dict (v3 is the one with gains)."""
     return 3 if any(name.endswith("node_gain") for name in generator_state) else 2
+
+
+def filter_taps_of(generator_state):
+    """The output filter's taps in a Generator state dict (numpy), or None."""
+    taps = generator_state.get("output_filter.taps")
+    return None if taps is None else taps.detach().cpu().numpy()
 
 
 def xavier_init(module):

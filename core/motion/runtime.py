@@ -103,8 +103,14 @@ class GeneratorRuntime:
             raise DanceError(f"{path}: generator metadata lacks {exc}") from None
         self.noise_channels = scaled(512, self.width)
         self.version = int(meta.get("architecture_version", 1))
-        check_shapes(path, arrays, expected_shapes(self.width, len(self.style_names), self.version))
+        shapes = expected_shapes(self.width, len(self.style_names), self.version)
+        filter_meta = meta.get("output_filter")
+        if filter_meta:
+            shapes["output_filter.taps"] = (len(self.style_names), int(filter_meta["taps"]))
+        check_shapes(path, arrays, shapes)
         self.p = {k: np.asarray(v, dtype=np.float32) for k, v in arrays.items()}
+        # the fixed low-pass the model was trained through (core.motion.output_filter), or None
+        self.filter_taps = self.p.get("output_filter.taps") if filter_meta else None
         self.plan = generator_plan(self.width)
         self._partitions = {v: LEVELS[v].partitions() for v in (1, 3, 11, 25)}
         self._prepare()

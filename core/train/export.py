@@ -27,6 +27,22 @@ def generator_meta(generator, style_names, fps=24.0, normalisation=None, extra=N
     return meta
 
 
+def filter_description(taps, fps, power_share=None):
+    """Metadata of an output filter: taps per style and each style's half-amplitude
+    frequency, measured from the taps."""
+    import numpy as np
+
+    from ..motion.output_filter import amplitude_response
+
+    freqs = np.linspace(0.0, fps / 2.0, 2401)
+    cutoffs = []
+    for row in np.asarray(taps, dtype=np.float64):
+        gain = amplitude_response(row, freqs, fps)
+        cutoffs.append(round(float(freqs[np.argmax(gain < 0.5)]), 2))
+    return {"taps": int(np.asarray(taps).shape[1]), "half_amplitude_hz": cutoffs,
+            **({"power_share": float(power_share)} if power_share else {})}
+
+
 def export_generator(generator, path, style_names, fps=24.0, normalisation=None, extra=None):
     arrays = {
         name: tensor.detach().cpu().numpy()

@@ -67,7 +67,8 @@ CANDIDATES = 8  # noise samples searched per real clip by the "nearest" L1 term
 # what runs saved before a setting existed were trained with, so --resume still matches them;
 # also the trainer's defaults for these settings
 SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "judge_mode": "frozen",
-                                "jerk_weight": 0.0, "spectrum_weight": 0.0}
+                                "jerk_weight": 0.0, "spectrum_weight": 0.0, "output_filter_share": 0.0,
+                                "motion_weight": 0.0}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -120,6 +121,13 @@ def add_train_parser(sub):
     p.add_argument("--spectrum-weight", type=float, default=0.0,
                    help="weight of an extra generator loss: symmetric KL divergence between the generated and "
                         "the training windows' shares of velocity power per frequency band, per style; 0 = off")
+    p.add_argument("--output-filter", dest="output_filter_share", type=float, default=0.0, metavar="SHARE",
+                   help="put a fixed per-style low-pass after the generator, in training and in the exported "
+                        "model: cutoff where SHARE (e.g. 0.99) of the style's real joint-velocity power lies "
+                        "(core/motion/output_filter.py); 0 = none (the runtime then smooths with a spline)")
+    p.add_argument("--motion-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: mean |log| ratio of the generated clips' per-joint "
+                        "speed and motion amplitude to the style's real ones (batch means per style); 0 = off")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--cache", default=None, help="folder for the prepared-windows cache (default RUN/cache)")
@@ -234,6 +242,44 @@ def spectrum_mismatch(torch, fake, styles, reference, fps):
     return torch.stack(terms).mean()
 
 
+def motion_statistics(torch, clips):
+    """(B, T, 25, 2) -> (speed, amplitude), each (B, 25): a joint's mean speed per frame
+    and its spread over the clip, sqrt(var x + var y). (Square roots with a floor: exact
+    zeros have no gradient.)"""
+    speed = ((clips.diff(dim=1) ** 2).sum(dim=-1) + 1e-12).sqrt().mean(dim=1)
+    amplitude = (clips.var(dim=1, unbiased=False).sum(dim=-1) + 1e-12).sqrt()
+    return speed, amplitude
+
+
+def style_motion_reference(torch, windows, styles, num_styles, chunk=1024):
+    """Per style (num_styles, 25) mean joint speed and amplitude of the real windows."""
+    sums = torch.zeros(2, num_styles, windows.shape[2], dtype=torch.float64)
+    counts = np.bincount(styles, minlength=num_styles).astype(np.float64)
+    for start in range(0, len(windows), chunk):
+        speed, amplitude = motion_statistics(torch, torch.from_numpy(windows[start:start + chunk]))
+        ids = torch.from_numpy(styles[start:start + chunk])
+        sums[0].index_add_(0, ids, speed.double())
+        sums[1].index_add_(0, ids, amplitude.double())
+    means = sums / torch.from_numpy(np.maximum(counts, 1.0))[None, :, None]
+    return means[0].float(), means[1].float()
+
+
+def motion_mismatch(torch, fake, styles, reference):
+    """The motion term (--motion-weight): for each style in the batch, the mean over joints
+    of |log| of the generated clips' mean speed over the style's real one, and the same for
+    the amplitude; averaged over the two and over the styles present. Batch means, not
+    per clip: real clips of a style range from nearly still to fast, and asking every clip
+    for the mean would erase that range."""
+    speed_ref, amplitude_ref = reference
+    speed, amplitude = motion_statistics(torch, fake)
+    terms = []
+    for s in torch.unique(styles):
+        mine = styles == s
+        terms.append(0.5 * (torch.log(speed[mine].mean(dim=0) / speed_ref[s]).abs().mean()
+                            + torch.log(amplitude[mine].mean(dim=0) / amplitude_ref[s]).abs().mean()))
+    return torch.stack(terms).mean()
+
+
 def limb_noise(rng, batch, frames):
     """Smooth GP displacements (batch, frames, 25, 2) on elbow/wrist and knee/ankle pairs."""
     out = np.zeros((batch, frames, 25, 2), dtype=np.float32)
@@ -285,7 +331,14 @@ class GanTrainer:
         self.rank = dist.get_rank() if dist else 0
         self.world = dist.get_world_size() if dist else 1
         torch.manual_seed(config["seed"])
-        self.G = Generator(len(style_names), width=config["width"], version=config.get("architecture", 2)).to(self.device)
+        filter_taps = None
+        if self.config["output_filter_share"] > 0:
+            from ..motion.output_filter import design_style_filters
+
+            filter_taps, self.filter_cutoffs = design_style_filters(
+                self.windows, self.styles, len(style_names), config.get("fps", 24.0), self.config["output_filter_share"])
+        self.G = Generator(len(style_names), width=config["width"], version=config.get("architecture", 2),
+                           filter_taps=filter_taps).to(self.device)
         self.D = Discriminator(len(style_names), width=config["width"]).to(self.device)
         xavier_init(self.G)
         xavier_init(self.D)
@@ -297,6 +350,10 @@ class GanTrainer:
         self.G_train, self.D_train = self.G, self.D
         self.judge = None  # the style judge of --style-weight, trained by train_style_judge()
         self.judge_opt = None  # --judge-mode adversarial: the judge keeps learning during the run
+        self.motion_reference = None
+        if self.config["motion_weight"] > 0:
+            self.motion_reference = tuple(r.to(self.device) for r in style_motion_reference(
+                torch, self.windows, self.styles, len(style_names)))
         self.spectrum_reference = None
         if self.config["spectrum_weight"] > 0:
             self.spectrum_reference = style_spectra(torch, self.windows, self.styles, len(style_names),
@@ -428,6 +485,10 @@ class GanTrainer:
                                          self.config.get("fps", 24.0))
             g_loss = g_loss + self.config["spectrum_weight"] * spectrum
             losses["spectrum"] = spectrum.item()
+        if self.motion_reference is not None:
+            motion = motion_mismatch(torch, fake, frame_styles[:, 0], self.motion_reference)
+            g_loss = g_loss + self.config["motion_weight"] * motion
+            losses["motion"] = motion.item()
         g_loss.backward()
         self.g_opt.step()
         bad = [k for k, v in losses.items() if not math.isfinite(v)]
@@ -616,11 +677,14 @@ def run(args):
     if args.threads:
         torch.set_num_threads(args.threads)
     for option, weight in (("--style-weight", args.style_weight), ("--jerk-weight", args.jerk_weight),
-                           ("--spectrum-weight", args.spectrum_weight)):
+                           ("--spectrum-weight", args.spectrum_weight), ("--motion-weight", args.motion_weight)):
         if weight < 0:
             raise DanceError(f"{option} must be 0 (off) or positive, got {weight}")
     if args.judge_mode != "frozen" and args.style_weight <= 0:
         raise DanceError(f"--judge-mode {args.judge_mode} is the style judge's: give it with --style-weight W (W > 0)")
+    if not 0.0 <= args.output_filter_share < 1.0:
+        raise DanceError(f"--output-filter must be 0 (none) or a share of real velocity power below 1, e.g. 0.99; "
+                         f"got {args.output_filter_share}")
     if args.candidates < 1:
         raise DanceError(f"--candidates must be 1 or more, got {args.candidates}")
     dist = _distributed()
@@ -641,7 +705,8 @@ def run(args):
         "candidates": args.candidates, "d_optimizer": args.d_optimizer, "architecture": args.architecture,
         "style_weight": args.style_weight, "judge_filter": args.judge_filter, "judge_mode": args.judge_mode,
         "jerk_weight": args.jerk_weight,
-        "spectrum_weight": args.spectrum_weight,
+        "spectrum_weight": args.spectrum_weight, "output_filter_share": args.output_filter_share,
+        "motion_weight": args.motion_weight,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

@@ -16,7 +16,9 @@ from core.train.gan import (
     jerk_mismatch,
     jerk_power,
     load_checkpoint,
+    motion_mismatch,
     save_checkpoint,
+    style_motion_reference,
     spectrum_mismatch,
     style_spectra,
     velocity_band_power,
@@ -267,7 +269,42 @@ def test_training_with_the_jerk_term_lowers_the_generated_jerk():
     assert jerk_power(smooth).mean().item() < 0.5 * jerk_power(plain).mean().item()  # measured 0.33
 
 
-@pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight"])
+def test_motion_term_is_zero_for_real_motion_and_grows_when_the_dance_shrinks_or_shakes():
+    windows, styles = tiny_data(count=12)
+    reference = style_motion_reference(torch, windows, styles, 3)
+    real, labels = torch.from_numpy(windows), torch.from_numpy(styles)
+    assert motion_mismatch(torch, real, labels, reference).item() == pytest.approx(0.0, abs=1e-5)
+    centre = real.mean(dim=1, keepdim=True)
+    assert motion_mismatch(torch, centre + 0.5 * (real - centre), labels, reference).item() == pytest.approx(
+        np.log(2.0), rel=1e-3)  # half the speed and half the amplitude
+    alternating = torch.tensor([1.0, -1.0]).repeat(32)[None, :, None, None]
+    assert motion_mismatch(torch, real + 0.05 * alternating, labels, reference).item() > 0.2
+
+
+def test_training_with_the_motion_term_moves_the_dance_at_the_real_speed():
+    losses_plain, losses, plain, moved = trained_with_and_without({"motion_weight": 200.0}, epochs=6)
+    assert "motion" in losses and "motion" not in losses_plain
+    windows, styles = tiny_data(count=48)
+    reference = style_motion_reference(torch, windows, styles, 3)
+    labels = torch.from_numpy(styles[:16])
+    before = motion_mismatch(torch, plain, labels, reference).item()
+    after = motion_mismatch(torch, moved, labels, reference).item()
+    assert after < before - 0.2, (before, after)
+
+
+def test_output_filter_is_the_generators_last_layer_and_removes_its_shake():
+    losses_plain, _, plain, filtered = trained_with_and_without({"output_filter_share": 0.99}, epochs=1)
+    assert high_band_share(filtered) < 0.2 * high_band_share(plain)
+
+
+def test_default_training_has_no_filter_and_no_motion_term():
+    windows, styles = tiny_data()
+    trainer = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
+    assert trainer.G.output_filter is None and trainer.motion_reference is None
+    assert "output_filter.taps" not in trainer.G.state_dict()
+
+
+@pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight", "--motion-weight"])
 def test_negative_loss_weight_is_one_clear_line(tmp_path, option):
     cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
            option, "-1"]

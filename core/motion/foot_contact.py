@@ -1,0 +1,171 @@
+"""Planted feet in the 2D dance itself: find the frames where a foot is on the ground,
+hold it still there, and re-solve the knee so the leg still reaches it.
+
+Contact (the same ground line as core.metrics.feet): the ground is a running low
+percentile of the lower foot's height (y up); a foot is in contact while its heel and big
+toe is within CONTACT_HEIGHT of the ground (flat, or on the toes) and it moves slower than CONTACT_SPEED
+(a fast sweep low over the floor is a step, not a plant). Contacts shorter than
+MIN_CONTACT_FRAMES are dropped, gaps of up to GAP_FRAMES are closed.
+
+Lock: during a contact every foot joint (ankle, heel, toes) stays at its mean position
+over the contact (a plant drifting more than MAX_DRIFT is cut in two, with a step
+between; a lock the leg cannot reach is pulled just within reach); over BLEND_FRAMES
+before and after, the foot eases from its generated
+path to the lock and back (smoothstep), so nothing jumps. The knee is then placed where a
+thigh and shin of the frame's own lengths meet between the unchanged hip and the locked
+ankle, on the side the generated knee bent to. numpy only (runs in Blender)."""
+
+import numpy as np
+
+from ..skeleton import JOINT_INDEX, MID_HIP, NECK
+
+CONTACT_HEIGHT = 0.06  # torso lengths above the ground line (the skating metric uses 0.05)
+CONTACT_SPEED = 0.06  # torso lengths per frame at 24 fps, scaled with the frame rate
+MIN_CONTACT_FRAMES = 3  # at 24 fps
+GAP_FRAMES = 2
+BLEND_FRAMES = 4
+MAX_DRIFT = 0.4  # torso lengths: a "plant" that slides further becomes two plants with a step between
+GROUND_WINDOW_SECONDS = 2.0
+GROUND_PERCENTILE = 5.0
+REFERENCE_FPS = 24.0
+
+LEGS = {  # hip, knee, ankle, foot joints that move with the ankle (heel, big toe, small toe)
+    "left": ("LHip", "LKnee", "LAnkle", ("LHeel", "LBigToe", "LSmallToe")),
+    "right": ("RHip", "RKnee", "RAnkle", ("RHeel", "RBigToe", "RSmallToe")),
+}
+
+
+def _idx(name):
+    return JOINT_INDEX[name]
+
+
+def running_percentile(values, window, q):
+    """Percentile q over a centred window (edges use the samples there are)."""
+    values = np.asarray(values, dtype=np.float64)
+    half = max(int(window) // 2, 0)
+    if half == 0 or len(values) < 2:
+        return values.copy()
+    padded = np.concatenate([np.full(half, np.nan), values, np.full(half, np.nan)])
+    view = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1)
+    return np.nanpercentile(view, q, axis=1)
+
+
+def _runs(mask):
+    """(start, end) pairs, end exclusive, of the True runs of a boolean array."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]))
+
+
+def contact_frames(poses, fps, height=CONTACT_HEIGHT, speed=CONTACT_SPEED):
+    """{'left': bool (T,), 'right': bool (T,)} foot contacts of (T, 25, 2) body-unit poses."""
+    poses = np.asarray(poses, dtype=np.float64)
+    t = len(poses)
+    scale = max(float(np.median(np.linalg.norm(poses[:, NECK] - poses[:, MID_HIP], axis=-1))), 1e-6)
+    per_frame = REFERENCE_FPS / float(fps)
+    soles = {side: [_idx(f"{'L' if side == 'left' else 'R'}Heel"), _idx(f"{'L' if side == 'left' else 'R'}BigToe")]
+             for side in LEGS}
+    lowest = np.minimum(*(poses[:, soles[side], 1].min(axis=1) for side in LEGS))
+    ground = running_percentile(lowest, max(3, int(round(GROUND_WINDOW_SECONDS * fps))), GROUND_PERCENTILE)
+    min_frames = max(2, int(round(MIN_CONTACT_FRAMES * fps / REFERENCE_FPS)))
+    gap = max(1, int(round(GAP_FRAMES * fps / REFERENCE_FPS)))
+    out = {}
+    for side, points in soles.items():
+        near = np.any(poses[:, points, 1] - ground[:, None] <= height * scale, axis=1)  # flat, or on the toes
+        x = poses[:, points, 0].mean(axis=1)
+        step = np.zeros(t)
+        if t > 1:
+            step[1:] = np.abs(np.diff(x))
+            step[0] = step[1]
+        slow = step <= speed * scale / per_frame
+        contact = near & slow
+        for a, b in _runs(~contact):  # close short gaps inside a plant
+            if a > 0 and b < t and b - a <= gap:
+                contact[a:b] = True
+        _split_drifting_plants(contact, x, MAX_DRIFT * scale, 2 * max(1, int(round(BLEND_FRAMES * fps / REFERENCE_FPS))))
+        for a, b in _runs(contact):
+            if b - a < min_frames:
+                contact[a:b] = False
+        out[side] = contact
+    return out
+
+
+def _split_drifting_plants(contact, x, max_drift, step_frames):
+    """In place: a contact whose foot drifts more than `max_drift` from where the plant
+    began ends there, and the next plant starts `step_frames` later (the foot steps over)."""
+    for a, b in _runs(contact):
+        start = a
+        i = a
+        while i < b:
+            if abs(x[i] - x[start]) > max_drift:
+                contact[i:min(b, i + step_frames)] = False
+                start = i + step_frames
+                i = start
+                continue
+            i += 1
+
+
+def _smoothstep(x):
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def lock_weights(contact, blend):
+    """Per frame, how much the foot follows its lock (1 in a contact, easing to 0 over
+    `blend` frames outside it), and the index of the contact run each frame follows."""
+    t = len(contact)
+    weight = np.zeros(t)
+    owner = np.full(t, -1)
+    runs = _runs(contact)
+    for k, (a, b) in enumerate(runs):
+        frames = np.arange(max(0, a - blend), min(t, b + blend))
+        dist = np.where(frames < a, a - frames, np.where(frames >= b, frames - b + 1, 0))
+        w = _smoothstep(1.0 - dist / float(blend + 1))
+        better = w > weight[frames]
+        weight[frames[better]] = w[better]
+        owner[frames[better]] = k
+    return weight, owner, runs
+
+
+def solve_knee(hip, knee, ankle, thigh, shin):
+    """Knee positions (T, 2) for a two-bone leg from `hip` to `ankle` with bone lengths
+    `thigh`, `shin` (T,), bent to the side the given `knee` is on. Out of reach: the leg
+    straightens towards the ankle."""
+    d = ankle - hip
+    dist = np.linalg.norm(d, axis=-1)
+    unit = d / np.maximum(dist, 1e-9)[:, None]
+    normal = np.stack([-unit[:, 1], unit[:, 0]], axis=-1)
+    side = np.sign(np.einsum("ti,ti->t", knee - hip, normal))
+    side[side == 0] = 1.0
+    reach = np.clip(dist, np.abs(thigh - shin) + 1e-9, thigh + shin)
+    along = (thigh ** 2 - shin ** 2 + reach ** 2) / (2.0 * reach)
+    across = np.sqrt(np.maximum(thigh ** 2 - along ** 2, 0.0))
+    return hip + unit * along[:, None] + normal * (side * across)[:, None]
+
+
+def lock_feet(poses, fps, blend=BLEND_FRAMES):
+    """(T, 25, 2) body-unit poses with planted feet held still and the knees re-solved;
+    returns (poses float32, contacts {'left', 'right': bool (T,)})."""
+    out = np.asarray(poses, dtype=np.float64).copy()
+    contacts = contact_frames(out, fps)
+    blend = max(1, int(round(blend * fps / REFERENCE_FPS)))
+    for side, (hip_name, knee_name, ankle_name, foot_names) in LEGS.items():
+        weight, owner, runs = lock_weights(contacts[side], blend)
+        if not runs:
+            continue
+        hip, knee, ankle = _idx(hip_name), _idx(knee_name), _idx(ankle_name)
+        moving = [ankle] + [_idx(n) for n in foot_names]
+        thigh = np.linalg.norm(out[:, knee] - out[:, hip], axis=-1)
+        shin = np.linalg.norm(out[:, ankle] - out[:, knee], axis=-1)
+        anchors = np.stack([out[a:b, moving].mean(axis=0) for a, b in runs])  # (runs, joints, 2)
+        frames = np.nonzero(weight > 0)[0]
+        w = weight[frames][:, None, None]
+        out[frames[:, None], moving] = (1.0 - w) * out[frames[:, None], moving] + w * anchors[owner[frames]]
+        # a lock the leg cannot reach from where the hip is now: the foot comes just close enough
+        reach = out[frames, ankle] - out[frames, hip]
+        dist = np.linalg.norm(reach, axis=-1)
+        longest = 0.999 * (thigh[frames] + shin[frames])
+        pull = np.where(dist > longest, (dist - longest) / np.maximum(dist, 1e-9), 0.0)[:, None] * reach
+        out[frames[:, None], moving] -= pull[:, None, :]
+        out[frames, knee] = solve_knee(out[frames, hip], out[frames, knee], out[frames, ankle],
+                                       thigh[frames], shin[frames])
+    return out.astype(np.float32), contacts

@@ -1,0 +1,81 @@
+import numpy as np
+import pytest
+
+from core.metrics.feet import foot_skating_2d
+from core.motion.foot_contact import contact_frames, lock_feet, solve_knee
+from core.skeleton import JOINT_INDEX as J
+from support import STANDING
+
+FPS = 24.0
+LEFT_FOOT = [J["LAnkle"], J["LHeel"], J["LBigToe"], J["LSmallToe"]]
+RIGHT_FOOT = [J["RAnkle"], J["RHeel"], J["RBigToe"], J["RSmallToe"]]
+
+
+def front_view(frames):
+    """The standing skeleton seen from the front in body units (x right, y up, torso 1)."""
+    pose = STANDING[:, [0, 2]] / 0.5
+    pose = pose - pose[J["MidHip"]]
+    return np.repeat(pose[None], frames, axis=0)
+
+
+def sliding_left_foot(frames=96):
+    """Both feet on the floor; the left foot slides slowly sideways (skates), the right one
+    lifts off and comes back down in the middle; the hips sway."""
+    poses = front_view(frames)
+    t = np.arange(frames)
+    poses[:, :, 0] += 0.05 * np.sin(2 * np.pi * t / 48)[:, None]  # body sway
+    poses[:, LEFT_FOOT, 0] += (0.03 * t)[:, None] - 0.05 * np.sin(2 * np.pi * t / 48)[:, None]
+    lift = np.clip(np.sin(np.pi * (t - 36) / 24), 0, None) * ((t >= 36) & (t < 60))
+    poses[:, RIGHT_FOOT, 1] += 0.6 * lift[:, None]
+    poses[:, J["RKnee"], 1] += 0.3 * lift
+    return poses
+
+
+def test_a_sliding_planted_foot_stays_put_and_the_knee_follows():
+    poses = sliding_left_foot()
+    before = foot_skating_2d(poses, FPS)["ratio"]
+    out, contacts = lock_feet(poses, FPS)
+    assert contacts["left"].mean() > 0.5  # cut into plants with steps between: it drifts 2.9 torso lengths
+    inside = np.nonzero(contacts["left"])[0]
+    steps = np.abs(np.diff(out[inside][:, LEFT_FOOT, 0], axis=0))
+    contiguous = np.diff(inside) == 1
+    assert steps[contiguous].max() < 1e-3  # held still in every contact frame (skating counts 0.025)
+    after = foot_skating_2d(out, FPS)["ratio"]
+    assert before > 0.5 and after < 0.6 * before, (before, after)
+    for a, b in ((J["LHip"], J["LKnee"]), (J["LKnee"], J["LAnkle"])):  # bone lengths kept
+        np.testing.assert_allclose(np.linalg.norm(out[:, a] - out[:, b], axis=-1),
+                                   np.linalg.norm(poses[:, a] - poses[:, b], axis=-1), atol=1e-5)
+    untouched = [j for j in range(25) if j not in LEFT_FOOT + RIGHT_FOOT + [J["LKnee"], J["RKnee"]]]
+    assert np.array_equal(out[:, untouched], poses[:, untouched].astype(np.float32))
+
+
+def test_a_foot_in_the_air_is_not_locked():
+    poses = sliding_left_foot()
+    contacts = contact_frames(poses, FPS)
+    assert not contacts["right"][42:54].any()  # lifted 0.6 torso lengths: a step, not a plant
+    out, _ = lock_feet(poses, FPS)
+    np.testing.assert_allclose(out[42:54][:, RIGHT_FOOT], poses[42:54][:, RIGHT_FOOT], atol=1e-6)
+
+
+def test_fast_sweep_low_over_the_floor_is_not_a_plant():
+    poses = front_view(48)
+    poses[:, LEFT_FOOT, 0] += (0.2 * np.arange(48))[:, None]  # 0.2 torso lengths a frame
+    assert not contact_frames(poses, FPS)["left"].any()
+
+
+def test_knee_solution_keeps_lengths_and_bend_side():
+    hip = np.array([[0.0, 0.0], [0.0, 0.0]])
+    ankle = np.array([[0.0, -1.5], [0.0, -5.0]])  # the second is out of reach: a straight leg
+    knee_in = np.array([[0.3, -0.8], [-0.3, -0.8]])
+    knee = solve_knee(hip, knee_in, ankle, np.array([1.0, 1.0]), np.array([1.0, 1.0]))
+    assert np.linalg.norm(knee[0] - hip[0]) == pytest.approx(1.0)
+    assert np.linalg.norm(knee[0] - ankle[0]) == pytest.approx(1.0)
+    assert knee[0, 0] > 0  # bent to the side it was bent to
+    np.testing.assert_allclose(knee[1], [0.0, -1.0], atol=1e-6)
+
+
+@pytest.mark.parametrize("frames", [1, 2, 5])
+def test_short_sequences(frames):
+    out, contacts = lock_feet(front_view(frames), FPS)
+    assert out.shape == (frames, 25, 2) and np.isfinite(out).all()
+    assert contacts["left"].shape == (frames,)
