@@ -101,3 +101,33 @@ def test_evaluate_reports_bad_inputs(setup, capsys):
                  "--fps", "30", "--out", str(setup / "r3")])
     assert code == 2
     assert "--fps 24" in capsys.readouterr().err
+
+
+def test_quality_check_against_held_out_trials_with_the_others_beside(setup):
+    from core.metrics.dances import load_dance_folder
+    from core.metrics.real_data import load_windows_npz, select_groups
+    from core.metrics.report import markdown
+    from core.metrics.suite import evaluate
+
+    real = load_windows_npz(str(setup / "real.npz"))
+    held_out = {str(g) for g in range(12, 16)}
+    real["groups"] = real["groups"].astype(str)
+    val, train = select_groups(real, held_out, keep=True), select_groups(real, held_out, keep=False)
+    assert len(val["windows"]) == 12 and len(train["windows"]) == 36
+    results, _ = evaluate(val, load_dance_folder(str(setup / "generated")), learned=False, seed=0,
+                          progress=lambda text: None, training_trials=train)
+    quality = results["quality"]
+    assert set(quality) == {"held_out", "training_trials"}
+    rows = quality["held_out"]["styles"]
+    assert set(rows) == set(NAMES)
+    # the generated dances are the same constructed motions: recognised, at the real speed
+    assert all(row["passes"]["recognised_linear"] for row in rows.values())
+    assert all(0.8 < row["speed"] < 1.25 for row in rows.values())
+    assert "Motion-quality check per style" in markdown(results) and "| wave |" in quality["held_out"]["table"]
+
+
+def test_reference_val_needs_the_cmu_folder(setup, capsys):
+    code = main(["evaluate", "--real", str(setup / "real.npz"), "--generated", str(setup / "generated"),
+                 "--no-learned", "--reference", "val", "--out", str(setup / "r4")])
+    assert code == 2
+    assert "--reference all" in capsys.readouterr().err

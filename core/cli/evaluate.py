@@ -24,6 +24,11 @@ def add_parser(sub):
     src.add_argument("--weights", help="generator weights: generate the dances here (see --music, --seeds)")
     p.add_argument("--music", default=None, help="folder of the songs (SONG.wav/.flac/...): beat alignment, and "
                    "the music --weights dances to")
+    p.add_argument("--reference", choices=["auto", "val", "train", "all"], default="auto",
+                   help="with a CMU --real folder: compare with the trials the GAN trainer holds out (val: never "
+                        "trained on), with its training trials, or with all; the other trials train the classifiers "
+                        "and give the numbers reported beside. auto (default): val for a CMU folder, all for a "
+                        "windows .npz (it has no trial split)")
     p.add_argument("--out", default=DEFAULT_OUT, help=f"report folder (default {DEFAULT_OUT})")
     p.add_argument("--fps", type=float, default=24.0, help="frame rate all sequences are compared at")
     p.add_argument("--repeats", type=int, default=5, help="times the ST-GCN feature classifier is trained (paper: 50)")
@@ -97,6 +102,27 @@ def generate_dances(args, style_names, folder, progress=print):
     return paths
 
 
+def reference_split(real, source, reference):
+    """(reference windows, the other trials or None) for --reference."""
+    from ..metrics.real_data import gan_validation_groups, select_groups
+
+    if reference == "auto":
+        reference = "val" if os.path.isdir(source) else "all"
+    if reference == "all":
+        return real, None
+    if not os.path.isdir(source):
+        raise DanceError(f"--reference {reference} needs --real to be the CMU folder the generator was trained on "
+                         f"(to know its held-out trials); {source} is a file: pass --reference all")
+    held_out = gan_validation_groups(source)
+    val, train = select_groups(real, held_out, keep=True), select_groups(real, held_out, keep=False)
+    if not len(val["windows"]) or not len(train["windows"]):
+        raise DanceError(f"{source}: the held-out trials ({', '.join(sorted(held_out))}) leave no real windows on one "
+                         "side: pass --reference all")
+    print(f"reference: {'held-out' if reference == 'val' else 'training'} trials ({len(val['windows'])} held-out, "
+          f"{len(train['windows'])} training windows)")
+    return (val, train) if reference == "val" else (train, val)
+
+
 def run(args):
     from ..metrics.dances import load_dance_folder
     from ..metrics.real_data import load_real
@@ -113,6 +139,7 @@ def run(args):
     start = time.time()
     real = load_real(args.real, args.fps)
     print(f"real data: {len(real['windows'])} windows ({', '.join(real['style_names'])}) in {time.time() - start:.0f} s")
+    real, training_trials = reference_split(real, args.real, args.reference)
     generated = args.generated
     if args.weights:
         generated = os.path.join(args.out, "generated")
@@ -121,7 +148,9 @@ def run(args):
     check_styles(real, dances)
     results, extra = evaluate(real, dances, music_dir=args.music, repeats=args.repeats, epochs=args.epochs,
                               seed=args.seed, shrinkage=shrinkage, learned=not args.no_learned,
-                              checkpoint=os.path.join(args.out, "learned_checkpoint"))
+                              checkpoint=os.path.join(args.out, "learned_checkpoint"), training_trials=training_trials)
+    results["settings"]["reference"] = args.reference if args.reference != "auto" else (
+        "val" if os.path.isdir(args.real) else "all")
     results["settings"]["generated"] = os.path.abspath(generated)
     results["settings"]["seconds"] = round(time.time() - start, 1)
     path = write_report(args.out, results, real, extra, seed=args.seed)

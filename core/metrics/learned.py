@@ -99,10 +99,13 @@ def _save_checkpoint(path, signature, records, first):
 
 
 def learned_metrics(real, generated, style_names, repeats=5, seed=0, epochs=12, shrinkage="auto",
-                    max_generated=800, progress=print, checkpoint=None):
+                    max_generated=800, progress=print, checkpoint=None, classifier_set=None):
     """`real`: dict windows (M, 64, 25, 2), styles (M,), groups (M,) clip ids or None.
     `generated`: dict windows, styles (ids into `style_names`). Returns a dict of
     mean/std summaries per style and overall, plus the first repeat's features.
+    `classifier_set` (windows, styles of other real trials, e.g. the generator's training
+    trials): the classifier learns on it and all of `real` is split into the halves A and
+    B; without it a third of `real` trains the classifier.
     With `checkpoint` (a path without extension) finished repeats are saved and a rerun
     on the same inputs and settings resumes after them."""
     from .stgcn_features import accuracy, extract_features, train_classifier
@@ -113,11 +116,19 @@ def learned_metrics(real, generated, style_names, repeats=5, seed=0, epochs=12, 
     if len(g_win) < 4:
         raise DanceError(f"the generated dances give only {len(g_win)} windows of 64 frames; "
                          "generate longer or more dances (at least 4 windows)")
-    train, part_a, part_b = split_by_group(r_sty, real.get("groups"), seed)
+    if classifier_set is None:
+        train, part_a, part_b = split_by_group(r_sty, real.get("groups"), seed)
+        c_win, c_sty = r_win[train], r_sty[train]
+    else:
+        part_a, part_b = split_by_group(r_sty, real.get("groups"), seed, fractions=(0.5, 0.5))
+        c_win, c_sty = np.asarray(classifier_set["windows"]), np.asarray(classifier_set["styles"])
+        train = np.arange(len(c_sty))
     evaluation = np.concatenate([part_a, part_b])
     g_keep = _subsample(np.arange(len(g_win)), max_generated, np.random.default_rng(seed))
     styles = [s for s in range(num_styles) if (r_sty[part_a] == s).sum() >= 2 and (r_sty[part_b] == s).sum() >= 2]
     signature = _signature(r_win, g_win, seed, epochs, shrinkage, max_generated)
+    if classifier_set is not None:
+        signature += f"|classifier_set:{len(c_win)}:{float(np.asarray(c_win).sum()):.6e}"
     records, first = _load_checkpoint(checkpoint, signature)
     if records:
         progress(f"learned features: resuming after {len(records)} finished repeats ({checkpoint}.json)")
@@ -125,7 +136,7 @@ def learned_metrics(real, generated, style_names, repeats=5, seed=0, epochs=12, 
     for r in range(len(records), repeats):
         progress(f"learned features: repeat {r + 1}/{repeats}: training the style classifier on "
                  f"{len(train)} real windows")
-        model = train_classifier(r_win[train], r_sty[train], num_styles, seed + r, epochs=epochs)
+        model = train_classifier(c_win, c_sty, num_styles, seed + r, epochs=epochs)
         f_a = extract_features(model, r_win[part_a])
         f_b = extract_features(model, r_win[part_b])
         f_g = extract_features(model, g_win)

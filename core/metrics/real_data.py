@@ -85,3 +85,30 @@ def load_real(path, fps, stride=32, progress=print):
                              f"pass --fps {real['fps']:g}")
         return real
     raise DanceError(f"--real {path}: give a folder of CMU .asf/.amc dance trials or a windows .npz file")
+
+
+def gan_validation_groups(data_dir, seed=0, fps=24.0, cache_dir=CACHE_DIR):
+    """The clip groups (core.data.cmu.split_group) that the GAN trainer holds out for
+    validation from `data_dir`, with its default settings: whole trials, seeded. The
+    evaluation compares with these by default, so no number is measured on dances the
+    model was trained on."""
+    from ..data import cmu
+    from ..data.dataset import build_motion_windows
+    from ..train.gan import FRONT_YAWS
+
+    held_out = build_motion_windows(data_dir, split="val", fps=fps, seed=seed, stride=16, yaws=FRONT_YAWS,
+                                    cache_dir=cache_dir)
+    return {cmu.split_group(clip) for clip in held_out.clips()}
+
+
+def select_groups(real, groups, keep=True):
+    """The real windows whose group is (keep=True) or is not (keep=False) in `groups`."""
+    if real.get("groups") is None:
+        raise DanceError("the real data has no clip groups, so it cannot be split into held-out and training trials: "
+                         "give a CMU folder, or pass --reference all")
+    mask = np.isin(np.asarray(real["groups"]).astype(str), sorted(groups)) == keep
+    out = dict(real)
+    for key in ("windows", "styles", "groups", "joints3d"):
+        if real.get(key) is not None:
+            out[key] = np.asarray(real[key])[mask]
+    return out

@@ -165,6 +165,16 @@ def markdown(results):
                   "comparable number for number): FID " + PAPER_TABLE2["fid"]["Average"] + ", GAN-train "
                   + PAPER_TABLE2["gan_train"]["Average"] + ", GAN-test " + PAPER_TABLE2["gan_test"]["Average"] + ".",
                   ""]
+    if "quality" in results:
+        q = results["quality"]
+        lines += ["## Motion-quality check per style", "",
+                  "Bounds: kinetic FID <= 1.5 x the real-vs-real floor (training trials against held-out ones), "
+                  "speed 0.85-1.15 x real, jerk 0.6-1.3 x real, 2D foot skating <= max(1.5 x real, real + 0.03), "
+                  "recognised >= 0.8 by the independent linear classifier (limb-orientation histograms + kinetic "
+                  "features, trained on the training trials; pop: its real ceiling), generated windows no closer to "
+                  "the training windows than held-out real ones (copy check).", "",
+                  "Against the held-out trials (never trained on):", "", q["held_out"]["table"], "",
+                  "Against the training trials (beside it):", "", q["training_trials"]["table"], ""]
     lines += ["## Kinetic FID (training-free)", "", "| style | generated | real | real windows | generated windows |",
               "|---|---|---|---|---|"]
     for name, d in results["kinetic_fid"].items():

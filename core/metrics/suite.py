@@ -149,8 +149,27 @@ def beat_block(dances, music_dir, seed, progress=print):
     return summary, rows
 
 
+def quality_block(training_trials, held_out, gen, names, fps, seed, progress=print):
+    """The motion-quality check (core.metrics.quality) against the held-out trials and,
+    beside it, against the training trials; style recognition by the independent linear
+    classifier (the ST-GCN's is GAN-test above)."""
+    from .quality import classifier_recalls, format_report, motion_quality
+
+    recalls = classifier_recalls(training_trials, held_out, gen, names, fps, seed, stgcn=False, progress=progress)
+    out = {}
+    for reference in ("val", "train"):
+        report = motion_quality(training_trials, held_out, gen, names, fps, seed=seed, reference=reference,
+                                recalls=recalls, progress=progress)
+        report["table"] = format_report(report)
+        out["held_out" if reference == "val" else "training_trials"] = report
+    return out
+
+
 def evaluate(real, dances, music_dir=None, repeats=5, epochs=12, seed=0, shrinkage="auto",
-             learned=True, progress=print, checkpoint=None):
+             learned=True, progress=print, checkpoint=None, training_trials=None):
+    """`real`: the reference windows (by default the held-out trials); `training_trials`:
+    the other real trials (those the generator learned from), which train the classifiers
+    and give the numbers reported beside the held-out ones."""
     from .dances import dance_windows
 
     fps, names = real["fps"], real["style_names"]
@@ -174,7 +193,8 @@ def evaluate(real, dances, music_dir=None, repeats=5, epochs=12, seed=0, shrinka
         results["learned"], first = learned_metrics(
             {"windows": real["windows"], "styles": real["styles"], "groups": real.get("groups")},
             {"windows": gen["windows"], "styles": gen["styles"]}, names, repeats=repeats, seed=seed,
-            epochs=epochs, shrinkage=shrinkage, progress=progress, checkpoint=checkpoint)
+            epochs=epochs, shrinkage=shrinkage, progress=progress, checkpoint=checkpoint,
+            classifier_set=training_trials)
         feature_sets["learned"] = (first["real"], first["generated"])
     results["diversity"] = {}
     results["multimodality"] = {}
@@ -209,6 +229,9 @@ def evaluate(real, dances, music_dir=None, repeats=5, epochs=12, seed=0, shrinka
         results["lifting_error"] = lifting_error(real["windows"], truth, real["styles"], names, fps)
     else:
         results["lifting_error"] = {"skipped": "the real data has no 3D ground truth (joints3d)"}
+    if training_trials is not None:
+        progress("motion-quality check (held-out and training trials, independent classifier) ...")
+        results["quality"] = quality_block(training_trials, real, gen, names, fps, seed, progress)
     results["beat_alignment"], beat_rows = beat_block(dances, music_dir, seed, progress)
     extra.update(gen=gen, beat_rows=beat_rows, dances=dances)
     return results, extra

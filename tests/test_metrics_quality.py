@@ -1,0 +1,85 @@
+"""The motion-quality check's parts: the independent linear style classifier, the copy
+check, and the per-style bounds, on constructed dances whose answers are known."""
+
+import numpy as np
+import pytest
+
+from core.metrics.copying import copy_check, nearest_distances
+from core.metrics.independent import LinearStyleClassifier, mirror_windows, orientation_histograms, recall_per_style
+from core.metrics.quality import motion_quality, passes, style_row
+
+FPS = 24.0
+BASE = np.array([
+    (0.0, 1.3), (0.0, 1.0), (-0.36, 0.94), (-0.4, 0.4), (-0.44, -0.1), (0.36, 0.94), (0.4, 0.4),
+    (0.44, -0.1), (0.0, 0.0), (-0.2, 0.0), (-0.2, -0.9), (-0.2, -1.74), (0.2, 0.0), (0.2, -0.9),
+    (0.2, -1.74), (-0.06, 1.38), (0.06, 1.38), (-0.14, 1.34), (0.14, 1.34), (0.24, -1.9),
+    (0.32, -1.88), (0.2, -1.84), (-0.24, -1.9), (-0.32, -1.88), (-0.2, -1.84),
+])
+WRISTS, ELBOWS, KNEES_ANKLES = [4, 7], [3, 6], [10, 11, 13, 14]
+
+
+def window(style, rng, speed=1.0):
+    """style 0 raises the arms overhead and waves; 1 bends the knees in a bounce; 2 sways."""
+    t = np.arange(64) / FPS
+    phase, amp = rng.uniform(0, 2 * np.pi), rng.uniform(0.8, 1.2)
+    w = np.repeat(BASE[None], 64, axis=0).copy()
+    if style == 0:
+        w[:, WRISTS, 1] += 1.6 + 0.3 * amp * np.sin(2 * np.pi * speed * t + phase)[:, None]
+        w[:, ELBOWS, 1] += 0.8
+    elif style == 1:
+        w[:, KNEES_ANKLES, 0] += 0.3 * amp * np.abs(np.sin(2 * np.pi * speed * t + phase))[:, None]
+    else:
+        w[:, :, 0] += 0.4 * amp * np.sin(2 * np.pi * 0.5 * speed * t + phase)[:, None]
+    return w + rng.normal(scale=0.002, size=w.shape)
+
+
+def dataset(per_style, seed, speed=1.0):
+    rng = np.random.default_rng(seed)
+    styles = np.repeat(np.arange(3), per_style)
+    return {"windows": np.stack([window(s, rng, speed) for s in styles]), "styles": styles}
+
+
+def test_orientation_histograms_sum_to_one_per_bone_and_see_a_raised_arm():
+    rng = np.random.default_rng(0)
+    down, up = orientation_histograms(window(1, rng)), orientation_histograms(window(0, rng))
+    assert np.allclose(down.reshape(-1, 8).sum(axis=1), 1.0)
+    assert np.abs(down - up).sum() > 1.0
+
+
+def test_linear_classifier_learns_real_styles_and_mirroring_keeps_the_style():
+    train, test = dataset(20, 0), dataset(10, 1)
+    model = LinearStyleClassifier(3, FPS).fit(train["windows"], train["styles"])
+    recall = recall_per_style(model.predict(test["windows"]), test["styles"], ["a", "b", "c"])
+    assert min(recall.values()) >= 0.9
+    mirrored = recall_per_style(model.predict(mirror_windows(test["windows"])), test["styles"], ["a", "b", "c"])
+    assert min(mirrored.values()) >= 0.9
+
+
+def test_copy_check_catches_a_generator_that_replays_its_training_clips():
+    train, held_out = dataset(20, 0)["windows"], dataset(10, 1)["windows"]
+    fresh = dataset(10, 2)["windows"]
+    copies = train[:30] + 1e-4
+    assert nearest_distances(copies, train).max() < 1e-3
+    assert not copy_check(copies, held_out, train)["passes"]
+    unseen = copy_check(fresh, held_out, train)  # new dances of the same styles: as far as held-out real ones
+    assert unseen["generated_median"] == pytest.approx(unseen["heldout_median"], rel=0.2)
+    assert unseen["generated_median"] > 100 * copy_check(copies, held_out, train)["generated_median"]
+
+
+def test_a_dance_at_half_speed_fails_speed_and_real_motion_passes_its_own_bounds():
+    real, other = dataset(16, 0), dataset(16, 1)
+    slow = dataset(16, 2, speed=0.5)
+    row_real = style_row(other["windows"][:16], real["windows"][:16], dataset(16, 3)["windows"][:16], FPS)
+    row_slow = style_row(other["windows"][:16], real["windows"][:16], slow["windows"][:16], FPS)
+    assert 0.85 <= row_real["speed"] <= 1.15 and 0.6 <= row_real["jerk"] <= 1.3
+    assert row_slow["speed"] < 0.85
+    assert passes(row_real, {}, "a")["speed"] and not passes(row_slow, {}, "a")["speed"]
+
+
+def test_motion_quality_report_without_stgcn():
+    train, val, gen = dataset(12, 0), dataset(8, 1), dataset(8, 2)
+    report = motion_quality(train, val, gen, ["a", "b", "c"], FPS, stgcn=False, progress=lambda text: None)
+    assert set(report["styles"]) == {"a", "b", "c"}
+    assert report["classifiers"]["linear"]["real"]["a"] >= 0.9
+    assert all(row["passes"]["recognised_linear"] for row in report["styles"].values())
+    assert report["styles"]["a"]["kinetic_fid_floor"] > 0
