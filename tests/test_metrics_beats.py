@@ -8,8 +8,12 @@ from core.metrics.beats import (
     beat_alignment,
     beat_alignment_report,
     chance_alignment,
+    half_beat_shifted,
     kinematic_beats,
+    motion_beat_frames,
+    motion_beats,
     music_beats_from_audio,
+    on_beat_share,
 )
 
 FPS = 60.0
@@ -76,3 +80,37 @@ def test_beats_from_audio_of_a_click_track():
     beats = music_beats_from_audio(samples, rate)
     assert len(beats) >= 10
     assert np.median(np.diff(beats)) == pytest.approx(0.5, abs=0.05)
+
+
+def dipping(dips, depths, frames=480, fps=24.0, width=0.07):
+    """Speed 1 - depth_k at each dip time d_k (Gaussian dips), steady in between."""
+    t = np.arange(frames) / fps
+    speed = 1.0 - sum(a * np.exp(-0.5 * ((t - d) / width) ** 2) for d, a in zip(dips, depths))
+    x = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) / fps)])
+    poses = np.zeros((frames, 25, 2))
+    poses[:, :, 0] = x[:, None]
+    poses[:, :, 1] = np.linspace(0, 1, 25)[None, :]
+    return poses
+
+
+def test_motion_beats_are_the_deep_dips_only():
+    dips = [2.0, 5.0, 9.0, 13.5]
+    poses = dipping(dips, [0.8, 0.1, 0.6, 0.05])  # two clear accents, two wobbles
+    beats = motion_beats(poses, 24.0)
+    np.testing.assert_allclose(beats, [2.0, 9.0], atol=1.01 / 24)
+    frames, depth = motion_beat_frames(poses, 24.0)
+    assert np.array_equal(frames, np.round(beats * 24).astype(int))
+    assert np.all(depth > 0.2) and depth[0] > depth[1]
+    assert len(motion_beats(np.zeros((100, 25, 2)), 24.0)) == 0  # standing still: no accents
+
+
+def test_on_beat_share_counts_within_one_frame():
+    fps = 24.0
+    music = np.arange(0.5, 10.0, 0.5)
+    motion = np.array([0.5, 1.0 + 1 / fps, 1.5 + 1.5 / fps, 2.25, 3.0 - 0.9 / fps])
+    assert on_beat_share(motion, music, fps) == pytest.approx(3 / 5)
+    assert on_beat_share([], music, fps) == 0.0 and on_beat_share(motion, [], fps) == 0.0
+    half = half_beat_shifted(music)
+    np.testing.assert_allclose(half[:3], [0.75, 1.25, 1.75])
+    assert len(half) == len(music)
+    assert on_beat_share([2.25], half, fps) == 1.0

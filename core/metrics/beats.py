@@ -1,9 +1,16 @@
-"""Beat alignment score (metrics.md, "Beat alignment score").
+"""Beat alignment score (metrics.md, "Beat alignment score") and the on-beat share.
 
 Kinematic beats are local minima of the Gaussian-smoothed mean joint speed. The score
 averages exp(-d^2 / (2 sigma^2)) over music beats (d = distance to the nearest kinematic
 beat) and, as some public code does, over kinematic beats (d = distance to the nearest
-music beat). Chance level: the same score against circularly shifted music beats."""
+music beat). Chance level: the same score against circularly shifted music beats.
+
+Motion beats (the beat-sync issue's definition, used by core.motion.beat_sync and by
+scripts/bench_beats.py): the kinematic beats whose smoothed speed dips below
+MOTION_BEAT_DEPTH x its centred LOCAL_MEAN_SECONDS mean, i.e. the visible accents, not
+every wobble. On-beat share: the part of them within +-1 frame of a music beat; its
+chance level is the same share against the music shifted by half a beat. numpy only
+(the add-on runs the motion beats inside Blender)."""
 
 import numpy as np
 
@@ -12,6 +19,8 @@ from ._checks import positive, sequence
 
 SMOOTH_SECONDS = 5.0 / 60.0  # sigma of the speed smoothing: 5 frames at 60 fps
 ALIGN_SIGMA = 0.05  # seconds
+MOTION_BEAT_DEPTH = 0.8  # a motion beat's speed is below this share of the local mean
+LOCAL_MEAN_SECONDS = 1.0  # width of the centred mean it is compared with
 
 
 def gaussian_smooth(signal, sigma):
@@ -44,6 +53,65 @@ def kinematic_beats(poses, fps, smooth_seconds=SMOOTH_SECONDS):
     speed = gaussian_smooth(joint_speed(poses, fps), smooth_seconds * fps)
     inner = (speed[1:-1] < speed[:-2]) & (speed[1:-1] <= speed[2:])
     return (np.nonzero(inner)[0] + 1) / fps
+
+
+def _numpy_gaussian_smooth(signal, sigma):
+    """gaussian_smooth without scipy: the same kernel (radius 4 sigma) and mirrored edges,
+    so motion beats are the same in Blender (numpy only) and here, bit for bit."""
+    signal = np.asarray(signal, dtype=np.float64)
+    if sigma <= 0 or len(signal) < 2:
+        return signal.copy()
+    radius = min(int(4.0 * sigma + 0.5), len(signal) - 1)
+    x = np.arange(-radius, radius + 1)
+    kernel = np.exp(-0.5 * (x / sigma) ** 2)
+    kernel /= kernel.sum()
+    return np.convolve(np.pad(signal, radius, mode="symmetric"), kernel, mode="valid")
+
+
+def motion_beat_frames(poses, fps, depth=MOTION_BEAT_DEPTH, local_seconds=LOCAL_MEAN_SECONDS,
+                       smooth_seconds=SMOOTH_SECONDS):
+    """(frames, dips): frame indices of the motion beats and how deep each dips, 1 - speed
+    / local mean (> 1 - depth). Local minima of the smoothed mean 2D joint speed that
+    fall below `depth` x its centred mean over `local_seconds` (near the ends, the mean
+    of the part of the window inside the dance)."""
+    fps = positive(fps, "fps")
+    speed = _numpy_gaussian_smooth(joint_speed(poses, fps), smooth_seconds * fps)
+    if len(speed) < 3:
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    k = max(3, int(round(local_seconds * fps)) | 1)
+    box = np.ones(k)
+    local = np.convolve(speed, box, mode="same") / np.convolve(np.ones_like(speed), box, mode="same")
+    inner = (speed[1:-1] < speed[:-2]) & (speed[1:-1] <= speed[2:])
+    frames = np.nonzero(inner)[0] + 1
+    ratio = speed[frames] / np.maximum(local[frames], 1e-12)
+    keep = (ratio < depth) & (local[frames] > 1e-9)
+    return frames[keep].astype(np.int64), 1.0 - ratio[keep]
+
+
+def motion_beats(poses, fps, **kwargs):
+    """Times (s) of the motion beats (motion_beat_frames / fps)."""
+    return motion_beat_frames(poses, fps, **kwargs)[0] / float(fps)
+
+
+def half_beat_shifted(music_beats):
+    """The music beats moved by half of the local beat period (midpoints between beats;
+    the first and last move by half their neighbouring period): the chance level of the
+    on-beat share."""
+    beats = np.sort(np.asarray(music_beats, dtype=np.float64).ravel())
+    if len(beats) < 2:
+        return beats.copy()
+    return np.concatenate([(beats[:-1] + beats[1:]) / 2.0, [beats[-1] + (beats[-1] - beats[-2]) / 2.0]])
+
+
+def on_beat_share(motion, music_beats, fps, frames=1.0):
+    """Share of motion beats (s) within +-`frames` frames at `fps` of a music beat (0 when
+    there are no motion beats or no music beats)."""
+    motion = np.asarray(motion, dtype=np.float64).ravel()
+    music = np.asarray(music_beats, dtype=np.float64).ravel()
+    if len(motion) == 0 or len(music) == 0:
+        return 0.0
+    tolerance = frames / positive(fps, "fps") + 1e-9
+    return float(np.mean(_nearest_distance(motion, music) <= tolerance))
 
 
 def _nearest_distance(points, targets):

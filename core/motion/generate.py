@@ -9,6 +9,7 @@ import numpy as np
 from ..data import normalise
 from ..errors import DanceError
 from ..music.timeline import frame_styles, step_styles
+from .beat_sync import sync_poses
 from .foot_contact import lock_feet
 from .latent import sample_gp_noise
 from .output_filter import apply_output_filter
@@ -47,6 +48,8 @@ class Dance:
     fps: float
     seed: int
     duration: float
+    beats: np.ndarray = None  # music beat times (s) the dance was synchronised to, or None
+    sync: object = None  # core.motion.beat_sync.SyncReport when beats were given
 
     def save(self, path):
         """Write the `python -m core generate` output file."""
@@ -58,6 +61,7 @@ class Dance:
             style_names=np.array(self.style_names),
             seed=np.int64(self.seed),
             duration=np.float64(self.duration),
+            beats=np.asarray(self.beats if self.beats is not None else [], dtype=np.float64),
         )
 
 
@@ -81,10 +85,12 @@ def resample_frames(poses, fps_in, fps_out, num_frames):
     return poses[lo] * (1 - frac) + poses[hi] * frac
 
 
-def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foot_lock=True):
+def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foot_lock=True, beats=None, beat_sync=True):
     """Generate a dance of `duration` seconds. `segments`: the style timeline (list of
     core.music.timeline.Segment). `foot_lock`: hold planted feet still in 2D
-    (core.motion.foot_contact). Same seed and inputs give the same poses, bit for bit."""
+    (core.motion.foot_contact). `beats`: the music's beats (core.music.beats.SongBeats, or
+    beat times in s); with `beat_sync` the motion is time-warped onto them
+    (core.motion.beat_sync). Same seed and inputs give the same poses, bit for bit."""
     duration = float(duration)
     if not math.isfinite(duration) or duration < MIN_DURATION:
         raise DanceError(f"the music is {duration:.2f} s long; a dance needs at least {MIN_DURATION} s")
@@ -105,7 +111,12 @@ def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foo
     if foot_lock:
         poses, _ = lock_feet(poses, model_fps)
     n_out = max(1, int(round(duration * fps_out)))
-    poses = resample_frames(poses, model_fps, fps_out, n_out).astype(np.float32)
+    beat_times, synced, report = _beat_times(beats), None, None
+    if beat_times is not None and beat_sync:
+        synced, report = sync_poses(poses, model_fps, n_out, fps_out, duration, beat_times,
+                                    [s.start for s in segments[1:]], getattr(beats, "meter", 4),
+                                    getattr(beats, "downbeats", None))
+    poses = (synced if synced is not None else resample_frames(poses, model_fps, fps_out, n_out)).astype(np.float32)
     return Dance(
         poses=poses,
         styles=frame_styles(segments, n_out, fps_out, runtime.style_names),
@@ -113,4 +124,12 @@ def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foo
         fps=fps_out,
         seed=seed,
         duration=duration,
+        beats=beat_times,
+        sync=report,
     )
+
+
+def _beat_times(beats):
+    if beats is None:
+        return None
+    return np.asarray(getattr(beats, "beat_times", beats), dtype=np.float64).ravel()

@@ -1,7 +1,9 @@
 """Onset envelope, tempo, beat tracking and a 3/4 vs 4/4 estimate, in numpy.
 
-`estimate_beats(samples, rate)` is the entry point; the style classifier uses the
-lower-level pieces on windows of one song, and the dance side uses the beat times."""
+`estimate_beats(samples, rate)` is the entry point (it runs core.music.beats: tempo that
+may change, the beat's metrical level, downbeats); the style classifier uses the
+fixed-tempo, lower-level pieces here on windows of one song (unchanged, so its trained
+features stay the same), and the dance side uses the beat times."""
 
 from dataclasses import dataclass, field
 
@@ -31,27 +33,46 @@ class BeatInfo:
         return self.beat_times
 
 
-def onset_envelope(samples, rate):
-    """Spectral-flux onset strength at ENV_FPS frames per second (float32, >= 0, unit std
-    unless the audio has no onsets)."""
+ENV_MELS = 40
+LOW_MELS = 6  # the lowest mel bands (30 to ~250 Hz): kick drum and bass, for downbeats
+
+
+def _band_flux(samples, rate):
+    """Positive spectral flux per mel band (frames, ENV_MELS) at ENV_FPS."""
     hop = int(round(rate / ENV_FPS))
     # a short (32 ms) window: a long one peaks the flux when an onset enters the window's
     # edge, which would place beats half a window early
     n_fft = int(2 ** round(np.log2(rate * 0.032)))
     fmax = min(8000.0, rate / 2.0)
-    power = 10.0 ** (af.log_mel(samples, rate=rate, n_fft=n_fft, hop=hop, n_mels=40, fmin=30.0, fmax=fmax) / 10.0)
+    power = 10.0 ** (af.log_mel(samples, rate=rate, n_fft=n_fft, hop=hop, n_mels=ENV_MELS, fmin=30.0, fmax=fmax) / 10.0)
     # log(1 + C x) compression relative to the song's mean band power: loud onsets count
     # more than quiet ones, and rising out of digital silence does not explode
     ref = power.mean(axis=0, keepdims=True) + 1e-10
     mel = np.log1p(10.0 * power / ref)
-    flux = np.maximum(0.0, np.diff(mel, axis=0)).mean(axis=1)
+    return np.maximum(0.0, np.diff(mel, axis=0))
+
+
+def _envelope_from_flux(flux):
     flux = np.concatenate([[0.0], flux])
     # remove slow loudness changes: keep what rises above a 0.5 s local mean
     k = int(ENV_FPS * 0.5) | 1
     local = np.convolve(flux, np.ones(k) / k, mode="same")
     env = np.maximum(0.0, flux - local)
     std = env.std()
-    return (env / std if std > 1e-6 else np.zeros_like(env)).astype(np.float32), ENV_FPS
+    return (env / std if std > 1e-6 else np.zeros_like(env)).astype(np.float32)
+
+
+def onset_envelope(samples, rate):
+    """Spectral-flux onset strength at ENV_FPS frames per second (float32, >= 0, unit std
+    unless the audio has no onsets)."""
+    return _envelope_from_flux(_band_flux(samples, rate).mean(axis=1)), ENV_FPS
+
+
+def onset_envelopes(samples, rate):
+    """(all bands, low bands, ENV_FPS): onset_envelope, and the same from the bass bands
+    only (kick and bass mark the bar's strong beats)."""
+    flux = _band_flux(samples, rate)
+    return _envelope_from_flux(flux.mean(axis=1)), _envelope_from_flux(flux[:, :LOW_MELS].mean(axis=1)), ENV_FPS
 
 
 def autocorrelation(env):
@@ -151,17 +172,20 @@ def meter_from_beats(env, beat_frames):
     return (3 if triple > 0.05 else 4), float(triple)
 
 
-def beat_info_from_envelope(env, fps):
-    bpm, clarity = tempo_from_envelope(env, fps)
-    beats = track_beats(env, fps, bpm)
-    meter, triple = meter_from_beats(env, beats)
-    return BeatInfo(float(bpm), beats / fps, int(meter), clarity, triple)
+def beat_info_from_envelope(env, fps, low_env=None):
+    """BeatInfo of a song from its onset envelope(s), by core.music.beats (a tempo that
+    may drift or change, the metrical level fixed, downbeats in extra['downbeats'])."""
+    from .beats import track_envelope
+
+    song = track_envelope(env, fps, low_env)
+    return BeatInfo(float(song.tempo_bpm), song.beat_times, int(song.meter), song.pulse_clarity, song.triple_score,
+                    {"downbeats": song.downbeats, "tempo_curve": song.tempo_curve})
 
 
 def estimate_beats(samples, rate):
     """Tempo (BPM), beat times (s) and meter (3 or 4) of mono audio."""
-    env, fps = onset_envelope(samples, rate)
-    return beat_info_from_envelope(env, fps)
+    env, low, fps = onset_envelopes(samples, rate)
+    return beat_info_from_envelope(env, fps, low)
 
 
 RHYTHM_BEAT_LAGS = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0)
