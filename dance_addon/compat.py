@@ -8,6 +8,9 @@
   5.0: F-curves live in the channelbag of the slot the object uses.
   `Action.fcurve_ensure_for_datablock` takes `group_name` only in 5.0; in 4.5 the curve
   is put into the channelbag's group afterwards.
+- NLA strips hold an action *and a slot* of it (`NlaStrip.action_slot`, both versions);
+  `NlaStrips.new` picks a slot by itself, which for an action with several slots need not
+  be the one the object used, so the add-on sets it explicitly.
 """
 
 import bpy
@@ -71,3 +74,15 @@ def action_fcurves(action, obj):
     """The F-curves of `action` that animate `obj`."""
     bag = _channelbag(action, obj)
     return list(bag.fcurves) if bag is not None else []
+
+
+def set_strip_slot(strip, slot):
+    """Make an NLA strip animate `slot` of its action (the slot the object used)."""
+    if slot is not None and strip.action_slot != slot:
+        strip.action_slot = slot
+
+
+def assign_slot(anim, slot):
+    """Give animation data back the slot it used with its (re-assigned) action."""
+    if slot is not None and anim.action is not None and anim.action_slot != slot:
+        anim.action_slot = slot

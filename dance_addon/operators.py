@@ -1,4 +1,4 @@
-"""dance.load_music, dance.add_avatar and dance.generate."""
+"""dance.load_music, dance.add_avatar, dance.detect_styles and dance.generate."""
 
 import os
 import traceback
@@ -9,7 +9,7 @@ from bpy.props import EnumProperty, IntProperty, StringProperty
 from ..core.errors import DanceError
 from ..core.motion.generate import MAX_SEED
 from ..core.music.decode import decode_audio
-from . import avatar, compat, pipeline
+from . import avatar, compat, markers, pipeline
 from .progress import ModalJob
 from .properties import preferences
 
@@ -57,7 +57,7 @@ class DANCE_OT_load_music(bpy.types.Operator):
 class DANCE_OT_add_avatar(bpy.types.Operator):
     bl_idname = "dance.add_avatar"
     bl_label = "Add Avatar"
-    bl_description = "Add the built-in 1.75 m 'Dancer': an armature with a simple skinned body, at the origin facing -Y"
+    bl_description = "Add the built-in 1.75 m 'Dancer': an armature with a smooth mannequin body, at the origin facing -Y"
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
@@ -67,11 +67,41 @@ class DANCE_OT_add_avatar(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class DANCE_OT_detect_styles(bpy.types.Operator):
+    bl_idname = "dance.detect_styles"
+    bl_label = "Detect Styles"
+    bl_description = ("Classify the music's style over time and write one timeline marker per segment, "
+                      "named after its style; rename or move the markers to change the styles Generate uses "
+                      "(markers you made or edited are never touched)")
+    bl_options = {"REGISTER", "UNDO"}
+
+    strip: StringProperty(name="Music Strip", default="",
+                          description="Sound strip to classify; empty uses the Dance panel's strip, else the first")
+
+    def execute(self, context):
+        settings = context.scene.dance
+        prefs = preferences(context)
+        classifier_path = prefs.classifier_weights if prefs else ""
+        try:
+            strip = pipeline.find_music(compat.sequencer_scene(context), self.strip or settings.music_strip)
+            samples, rate = decode_audio(pipeline.sound_path(strip), pipeline.ANALYSIS_RATE, backend="aud")
+            segments, names = markers.detect(samples, rate, bpy.path.abspath(classifier_path) if classifier_path else "")
+        except DanceError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        fps = pipeline.scene_fps(context.scene)
+        written = markers.write_markers(context.scene, segments, strip.frame_start, fps, names)
+        found = ", ".join(f"{s.style} from {s.start:.1f} s ({s.confidence:.0%})" for s in segments)
+        self.report({"INFO"}, f"{len(segments)} style segment(s): {found}; {written} marker(s) written")
+        return {"FINISHED"}
+
+
 class DANCE_OT_generate(bpy.types.Operator):
     bl_idname = "dance.generate"
     bl_label = "Generate Dance"
-    bl_description = ("Generate a dance for the music strip and key it on the target armature "
-                      "as a new action (existing actions are kept)")
+    bl_description = ("Generate a dance for the music strip and key it on the target armature as a new "
+                      "action; the previous take moves to a muted NLA track. Auto style follows the style "
+                      "markers, detecting them first when there are none")
     bl_options = {"REGISTER", "UNDO"}
 
     # no hard minimum: Blender would silently turn -1 into 0; execute() refuses it instead
@@ -99,8 +129,9 @@ class DANCE_OT_generate(bpy.types.Operator):
             bone_map_folder=prefs.bone_map_folder if prefs else "")
 
     def _done(self, result):
+        detected = f", {result.markers_written} style markers written" if result.markers_written else ""
         self.report({"INFO"}, f"Keyed '{result.action.name}' on {result.armature.name} "
-                              f"({result.frames} frames, {result.bone_map})")
+                              f"({result.frames} frames, {result.bone_map}{detected})")
 
     def execute(self, context):
         _object_mode(context)
@@ -176,7 +207,7 @@ def _object_mode(context):
         bpy.ops.object.mode_set(mode="OBJECT")
 
 
-CLASSES = (DANCE_OT_load_music, DANCE_OT_add_avatar, DANCE_OT_generate)
+CLASSES = (DANCE_OT_load_music, DANCE_OT_add_avatar, DANCE_OT_detect_styles, DANCE_OT_generate)
 
 
 register, unregister = bpy.utils.register_classes_factory(CLASSES)

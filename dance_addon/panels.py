@@ -2,7 +2,7 @@
 
 import bpy
 
-from . import compat
+from . import compat, markers
 
 
 class DANCE_PT_main(bpy.types.Panel):
@@ -27,6 +27,8 @@ class DANCE_PT_main(bpy.types.Panel):
             box.prop_search(settings, "music_strip", scene.sequence_editor, compat.STRIPS_PROPERTY,
                             text="Strip", icon="SOUND")
 
+        _draw_styles(layout, context)
+
         col = layout.column()
         col.prop(settings, "style")
         col.prop(settings, "seed")
@@ -39,6 +41,27 @@ class DANCE_PT_main(bpy.types.Panel):
         col.operator("dance.add_avatar", icon="ARMATURE_DATA")
         op = col.operator("dance.generate", icon="PLAY")
         op.seed, op.style, op.target, op.strip = settings.seed, settings.style, settings.target, settings.music_strip
+
+
+def _draw_styles(layout, context):
+    """Detect Styles, the segments it found and how to change them."""
+    settings = context.scene.dance
+    box = layout.box()
+    row = box.row()
+    row.label(text="Styles", icon="MARKER_HLT")
+    op = row.operator("dance.detect_styles", icon="VIEWZOOM")
+    op.strip = settings.music_strip
+    rows = markers.segment_rows(context.scene)
+    if not rows:
+        box.label(text="Auto style detects them on Generate")
+        return
+    col = box.column(align=True)
+    for time, style, confidence, state in rows:
+        line = col.row()
+        line.label(text=time)
+        line.label(text=style)
+        line.label(text=f"{confidence:.0%}" if not state else "edited")
+    box.label(text="Edit or rename the markers to change styles", icon="INFO")
 
 
 CLASSES = (DANCE_PT_main,)

@@ -7,6 +7,7 @@ created in "prepare" when it is the target; `Job.cancel()` (failure, Esc) remove
 again, so a job that does not finish leaves the file as it was."""
 
 import os
+import tempfile
 import time
 from dataclasses import dataclass, field
 
@@ -21,8 +22,8 @@ from ..core.motion.generate import check_seed, generate_dance
 from ..core.motion.runtime import GeneratorRuntime
 from ..core.music.decode import decode_audio
 from ..core.music.style_timeline import style_segments
-from ..core.music.timeline import markers_to_segments
-from . import avatar, compat, keying
+from ..core.music.timeline import markers_to_segments, style_id
+from . import avatar, compat, keying, markers, preview
 from .rig import describe_armature
 
 ANALYSIS_RATE = 16000
@@ -48,6 +49,7 @@ class Result:
     bone_map: str = ""
     segments: list = field(default_factory=list)
     frames: int = 0
+    markers_written: int = 0  # style markers Generate wrote (Auto style on a song with none)
     timings: dict = field(default_factory=dict)  # stage name -> seconds
 
 
@@ -93,10 +95,20 @@ def _target(context, request):
     return obj, False
 
 
-def _style_markers(scene, frame_start, fps, style_names):
-    by_lower = {s.lower(): s for s in style_names}
-    return [((m.frame - frame_start) / fps, by_lower[m.name.strip().lower()])
-            for m in scene.timeline_markers if m.name.strip().lower() in by_lower]
+def sound_path(strip):
+    """Absolute path of a sound strip's file. A song packed into the .blend (a render-farm
+    scene opened elsewhere) whose file is not here is read from a copy of the packed data
+    in Blender's temporary folder."""
+    sound = strip.sound
+    path = bpy.path.abspath(sound.filepath, library=sound.library)
+    if os.path.isfile(path) or sound.packed_file is None:
+        return path
+    folder = os.path.join(bpy.app.tempdir or tempfile.gettempdir(), "music_to_dance_packed")
+    os.makedirs(folder, exist_ok=True)
+    copy = os.path.join(folder, os.path.basename(path) or f"{sound.name}.audio")  # same name: same song name
+    with open(copy, "wb") as out:
+        out.write(sound.packed_file.data)
+    return copy
 
 
 def _still_there(obj):
@@ -117,7 +129,7 @@ def _prepare(job, context):
     request = job.request
     check_seed(request.seed)  # before anything is made: the built-in avatar too
     strip = find_music(compat.sequencer_scene(context), request.strip)
-    job.sound_path = bpy.path.abspath(strip.sound.filepath, library=strip.sound.library)
+    job.sound_path = sound_path(strip)
     job.frame_start = strip.frame_start
     job.song = os.path.splitext(os.path.basename(job.sound_path))[0] or strip.name
     job.fps = scene_fps(context.scene)
@@ -125,6 +137,8 @@ def _prepare(job, context):
     if made:
         job.created = obj
     job.armature = obj
+    if obj.animation_data is not None and obj.animation_data.use_tweak_mode:
+        raise DanceError(f"'{obj.name}' is in NLA tweak mode: leave it (Tab in the NLA editor), then Generate again")
     job.rig, job.result.bone_map = describe_armature(obj, request.bone_map_folder)
     job.rest = retarget.rig_rest_joints(job.rig)
     job.lengths = retarget.rig_lengths(job.rest)
@@ -141,11 +155,30 @@ def _load(job, context):
 
 
 def _classify(job, context):
+    """Style markers decide from their frame on (the artist's and Detect Styles' alike).
+    Auto with no style marker in the song classifies the music; the key stage then writes
+    the detected segments as markers (nothing in the scene changes before it)."""
     style = job.request.style.strip()
     style = "auto" if style.lower() == "auto" else style
-    segments, _ = style_segments(style, job.samples, job.rate, job.runtime, job.request.classifier_path or None)
-    markers = _style_markers(context.scene, job.frame_start, job.fps, job.runtime.style_names)
-    job.result.segments = markers_to_segments(segments, markers, job.duration, job.runtime.style_names)
+    names = job.runtime.style_names
+    marks = [(t, s) for t, s in markers.style_markers(context.scene, job.frame_start, job.fps, names)
+             if 0.0 <= t < job.duration]
+    job.detected = None
+    if style == "auto" and not marks:
+        segments, _ = markers.detect(job.samples, job.rate, _abspath(job.request.classifier_path))
+        for seg in segments:
+            style_id(names, seg.style)  # a classifier style this generator cannot dance: a clear error
+        job.detected = segments
+    elif style == "auto" and min(t for t, _ in marks) <= 0.0:
+        segments = []  # the markers cover the whole song: no need to classify
+    else:
+        classifier = _abspath(job.request.classifier_path) or None
+        segments, _ = style_segments(style, job.samples, job.rate, job.runtime, classifier)
+    job.result.segments = markers_to_segments(segments, marks, job.duration, names)
+
+
+def _abspath(path):
+    return bpy.path.abspath(path) if path else ""
 
 
 def _generate(job, context):
@@ -172,6 +205,13 @@ def _key(job, context):
     action["music_to_dance"] = {"seed": int(request.seed), "song": job.song, "bone_map": result.bone_map,
                                 "styles": ",".join(s.style for s in result.segments)}
     result.action, result.armature, result.frames = action, obj, len(job.dance.poses)
+    if job.detected is not None:
+        result.markers_written = markers.write_markers(context.scene, job.detected, job.frame_start, job.fps,
+                                                       job.runtime.style_names)
+    step = max(1, len(job.pose.rotations) // 200)  # enough frames to bound the dance
+    posed = retarget.forward_kinematics(job.rig, job.pose.rotations[::step], job.pose.hips_location[::step],
+                                        job.pose.hips)
+    preview.show_dance(context, obj, posed[..., :3, 3])
 
 
 STAGES = (("prepare", _prepare), ("decode", _decode), ("load", _load), ("classify", _classify),
@@ -225,9 +265,13 @@ def _remove_avatar(obj):
         return
     for child in children:
         mesh = child.data if child.type == "MESH" else None
+        materials = [m for m in mesh.materials if m is not None] if mesh is not None else []
         bpy.data.objects.remove(child)
         if mesh is not None and mesh.users == 0:
             bpy.data.meshes.remove(mesh)
+        for material in materials:
+            if material.users == 0:
+                bpy.data.materials.remove(material)
     bpy.data.objects.remove(obj)
     if data.users == 0:
         bpy.data.armatures.remove(data)

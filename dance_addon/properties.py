@@ -1,7 +1,7 @@
 """Scene settings of the Dance panel and the add-on preferences."""
 
 import bpy
-from bpy.props import EnumProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import CollectionProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from ..core.motion.generate import MAX_SEED
 from . import ADDON_ID
@@ -28,6 +28,17 @@ def _styles(self, context):
     return _style_items
 
 
+class DanceSegment(bpy.types.PropertyGroup):
+    """One detected style segment and the marker written for it (see markers.py)."""
+
+    frame: IntProperty(name="Frame", description="Frame of the segment's marker, as written")
+    style: StringProperty(name="Style", description="Detected style: the marker's name, as written")
+    start: FloatProperty(name="Start", unit="TIME_ABSOLUTE", description="Segment start, seconds into the song")
+    end: FloatProperty(name="End", unit="TIME_ABSOLUTE", description="Segment end, seconds into the song")
+    confidence: FloatProperty(name="Confidence", min=0.0, max=1.0, subtype="FACTOR",
+                              description="The classifier's mean probability of the style over the segment")
+
+
 class DanceSettings(bpy.types.PropertyGroup):
     music_file: StringProperty(
         name="Music File", subtype="FILE_PATH",
@@ -46,6 +57,9 @@ class DanceSettings(bpy.types.PropertyGroup):
         items=[("ACTIVE", "Active Armature", "Animate the selected armature (built-in avatar, metarig/Rigify or Mixamo bone names)"),
                ("AVATAR", "Built-in Avatar", "Animate the built-in 'Dancer', creating it if needed")],
         description="Which armature the dance is keyed on")
+    segments: CollectionProperty(
+        type=DanceSegment, name="Detected Styles",
+        description="The style segments Detect Styles found and the markers it wrote for them")
 
 
 class DancePreferences(bpy.types.AddonPreferences):
@@ -66,7 +80,7 @@ class DancePreferences(bpy.types.AddonPreferences):
             self.layout.prop(self, name)
 
 
-CLASSES = (DanceSettings, DancePreferences)
+CLASSES = (DanceSegment, DanceSettings, DancePreferences)
 
 
 def register():
