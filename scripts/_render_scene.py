@@ -22,7 +22,10 @@ LENS_MM, SENSOR_MM = 35.0, 36.0
 # ---------------------------------------------------------------- world, floor, light, materials
 
 def _material(name, rgb):
-    mat = bpy.data.materials.new(name)
+    return _colour(bpy.data.materials.new(name), rgb)
+
+
+def _colour(mat, rgb):
     mat.diffuse_color = (*rgb, 1.0)  # what Workbench shows (colour type MATERIAL)
     tree = mat.node_tree
     if tree is None:  # 4.5: node trees are opt-in
@@ -36,8 +39,12 @@ def _material(name, rgb):
 
 
 def paint_avatar(body):
-    body.data.materials.clear()
-    body.data.materials.append(_material("Dancer Skin", AVATAR_COLOUR))
+    """The avatar's material (its one material, or a new one) in the render's colour."""
+    materials = [m for m in body.data.materials if m is not None]
+    if not materials:
+        body.data.materials.append(_material("Dancer Skin", AVATAR_COLOUR))
+    for mat in materials:
+        _colour(mat, AVATAR_COLOUR)
 
 
 def add_world(scene):
@@ -106,9 +113,12 @@ def body_points(scene, body, frames):
 
 
 def _fcurve(action, obj, data_path, index):
-    if hasattr(action, "fcurve_ensure_for_datablock"):  # 4.4+: layered, slotted actions
+    """An F-curve of `action` for `obj` (slotted actions: 4.5 and 5.0; only 5.0 takes a
+    channel group here, and the camera needs none)."""
+    ensure = bpy.types.Action.bl_rna.functions["fcurve_ensure_for_datablock"]
+    if "group_name" in ensure.parameters:
         return action.fcurve_ensure_for_datablock(obj, data_path, index=index, group_name="Object Transforms")
-    return action.fcurves.new(data_path, index=index, action_group="Object Transforms")
+    return action.fcurve_ensure_for_datablock(obj, data_path, index=index)
 
 
 def add_camera(scene, points, frame_start, margin=0.1):
@@ -186,6 +196,9 @@ def png_output(scene, pattern):
     settings.color_mode, settings.color_depth, settings.compression = "RGB", "8", 15
     scene.render.filepath = pattern
     scene.render.use_file_extension = True
+    # no wall-clock date, render time or .blend name in the PNG metadata: a frame is the
+    # same file whichever process or farm node renders it
+    scene.render.use_stamp_date = scene.render.use_stamp_render_time = scene.render.use_stamp_filename = False
 
 
 def movie_output(scene, path):

@@ -7,7 +7,12 @@ It enables Music to Dance the way Blender does (a local extension repository; th
 Blender configuration is not touched), loads the song, adds the built-in avatar and
 generates the dance with the add-on's own operators, then adds a following camera, a
 floor and a sun and renders an H.264 MP4 with the song as AAC audio. The MP4 only appears
-under its name once it is complete."""
+under its name once it is complete.
+
+For a render farm: `--blend SCENE.blend` alone sets the scene up and saves it (song
+packed inside, output PNG frames) without rendering; each node then renders a chunk,
+`blender -b SCENE.blend -s A -e B -a`, or this script with `--frames A-B --frames-dir DIR`
+(the same scene, the same camera, only frames A..B as PNGs, no MP4)."""
 
 import argparse
 import os
@@ -39,7 +44,7 @@ DEFAULT_CLASSIFIER = os.path.join(REPO, "assets", "weights", "classifier.npz")
 def parse_args(argv):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--audio", required=True, help="song: wav, flac, ogg or mp3")
-    p.add_argument("--out", required=True, help="video to write (.mp4, H.264 + AAC)")
+    p.add_argument("--out", default=None, help="video to write (.mp4, H.264 + AAC)")
     p.add_argument("--seconds", type=float, default=None, help="render only this many seconds (default: to the end)")
     p.add_argument("--start", type=float, default=0.0, help="start this many seconds into the song (default 0)")
     p.add_argument("--resolution", default="960x540", help="WIDTHxHEIGHT in pixels, both even (default 960x540)")
@@ -53,7 +58,14 @@ def parse_args(argv):
     p.add_argument("--weights", default=DEFAULT_WEIGHTS, help="generator weights .npz (default assets/weights/generator.npz)")
     p.add_argument("--classifier", default="", help="style classifier .npz for --style auto (default assets/weights/classifier.npz)")
     p.add_argument("--frames-dir", default=None, help="also keep the rendered PNG frames in this folder")
-    p.add_argument("--blend", default=None, help="also save the scene as this .blend file")
+    p.add_argument("--frames", default=None, metavar="A-B",
+                   help="render only scene frames A to B (the song starts at frame 1) as PNGs into --frames-dir, "
+                        "no MP4: one chunk of a render split over processes or machines")
+    p.add_argument("--blend", default=None,
+                   help="also save the scene as this .blend file, the song packed inside; alone (no --out, "
+                        "no --frames) it only sets the scene up and saves it, to render later or on a farm")
+    p.add_argument("--no-pack", action="store_true",
+                   help="with --blend: refer to the song by its absolute path instead of packing it")
     return p.parse_args(argv)
 
 
@@ -74,9 +86,28 @@ def check_args(args):
     args.audio = os.path.abspath(args.audio)
     if not os.path.isfile(args.audio):
         raise DanceError(f"--audio {args.audio}: no such file; give a wav, flac, ogg or mp3 song")
-    args.out = _writable_file(args.out, "--out", ".mp4")
+    if not (args.out or args.frames or args.blend):
+        raise DanceError("nothing to write: give --out OUT.mp4, --frames A-B with --frames-dir DIR, "
+                         "or --blend SCENE.blend")
+    if args.frames:
+        match = re.fullmatch(r"\s*(\d+)\s*-\s*(\d+)\s*", args.frames)
+        if not match or not 1 <= int(match.group(1)) <= int(match.group(2)):
+            raise DanceError(f"--frames {args.frames}: write it as A-B, scene frames from A to B, 1 <= A <= B "
+                             "(the song starts at frame 1), e.g. --frames 1-240")
+        args.frame_range = (int(match.group(1)), int(match.group(2)))
+        if not args.frames_dir:
+            raise DanceError(f"--frames {args.frames} writes PNG frames: give --frames-dir DIR for them")
+        if args.out:
+            say(f"--frames {args.frames}: rendering PNG frames only; --out {args.out} is not written")
+        args.out = None
+    else:
+        args.frame_range = None
+    if args.out:
+        args.out = _writable_file(args.out, "--out", ".mp4")
     if args.blend:
         args.blend = _writable_file(args.blend, "--blend", ".blend")
+    elif args.no_pack:
+        raise DanceError("--no-pack is about the song inside a saved scene: use it with --blend SCENE.blend")
     engine = args.engine.strip().upper()
     if engine not in ENGINE_NAMES:
         raise DanceError(f"--engine {args.engine}: unknown render engine; use one of {', '.join(ENGINE_NAMES)}")
@@ -236,6 +267,9 @@ def build_scene(bpy, args):
     if first > song_end:
         raise DanceError(f"--start {args.start:g}: the song is only {song_seconds:.1f} s long")
     last = song_end if args.seconds is None else min(song_end, first + max(1, round(args.seconds * args.fps)) - 1)
+    if args.frame_range and not first <= args.frame_range[0] <= args.frame_range[1] <= last:
+        raise DanceError(f"--frames {args.frames}: the scene has frames {first}-{last} "
+                         f"({song_seconds:.1f} s song at {args.fps} fps, frame 1 = its start)")
     scene.frame_start, scene.frame_end = first, last
 
     body = next(c for c in rig.children if c.type == "MESH")
@@ -254,20 +288,28 @@ def build_scene(bpy, args):
     return scene, strip
 
 
-def render(bpy, args, tmp):
-    import _render_scene as rs
-
+def run(bpy, args, tmp):
+    """Set the scene up, then render the movie or the --frames chunk, then save --blend."""
     started = time.perf_counter()
     scene, strip = build_scene(bpy, args)
-    total = scene.frame_end - scene.frame_start + 1
-    frames_dir = args.frames_dir or os.path.join(tmp, "frames")
+    if args.frame_range:
+        render_frames(bpy, scene, args)
+    elif args.out:
+        render_movie(bpy, scene, strip, args, tmp, started)
+    if args.blend:
+        save_blend(bpy, scene, strip, args)
+
+
+def _render_pngs(bpy, scene, args, frames_dir, first, last):
+    """PNG frames first..last of `scene` into `frames_dir`; returns (file paths, summary)."""
+    import _render_scene as rs
+
+    full_range = scene.frame_start, scene.frame_end
     os.makedirs(frames_dir, exist_ok=True)
     rs.png_output(scene, os.path.join(frames_dir, "frame_"))
-    frame_files = [scene.render.frame_path(frame=f) for f in range(scene.frame_start, scene.frame_end + 1)]
-    say(f"rendering {total} frames at {args.size[0]}x{args.size[1]} with {args.engine} "
-        f"(song {args.start:g} s to {args.start + total / args.fps:.2f} s)")
-    out_dir, out_name = os.path.split(args.out)
-    partial = os.path.join(out_dir, f".{os.path.splitext(out_name)[0]}.rendering-{os.getpid()}.mp4")
+    frame_files = [scene.render.frame_path(frame=f) for f in range(first, last + 1)]
+    total = last - first + 1
+    scene.frame_start, scene.frame_end = first, last
     try:
         with QuietStdout() as terminal:
             progress = Progress(total, "render", terminal)
@@ -276,11 +318,38 @@ def render(bpy, args, tmp):
                 result = bpy.ops.render.render(animation=True, scene=scene.name)
             finally:
                 bpy.app.handlers.render_write.remove(progress.step)
-            rendered = progress.summary() if progress.done else "no frames"
-            missing = [p for p in frame_files if not os.path.isfile(p)]
-            if "FINISHED" not in result or missing:
-                raise DanceError(f"rendering stopped: {len(missing)} of {total} frames were not written "
-                                 f"(engine {args.engine}); see Blender's messages above")
+    finally:
+        scene.frame_start, scene.frame_end = full_range
+    missing = [p for p in frame_files if not os.path.isfile(p)]
+    if "FINISHED" not in result or missing:
+        raise DanceError(f"rendering stopped: {len(missing)} of {total} frames were not written "
+                         f"(engine {args.engine}); see Blender's messages above")
+    return frame_files, progress.summary()
+
+
+def render_frames(bpy, scene, args):
+    """One chunk: frames A..B as PNGs, with the camera fitted to the whole scene, so
+    chunks rendered anywhere join into the same video."""
+    first, last = args.frame_range
+    say(f"rendering frames {first}-{last} of {scene.frame_start}-{scene.frame_end} at "
+        f"{args.size[0]}x{args.size[1]} with {args.engine}")
+    _, rendered = _render_pngs(bpy, scene, args, args.frames_dir, first, last)
+    say(f"render: {rendered}")
+    say(f"frames: {args.frames_dir}/frame_{first:04d}.png to frame_{last:04d}.png")
+
+
+def render_movie(bpy, scene, strip, args, tmp, started):
+    import _render_scene as rs
+
+    total = scene.frame_end - scene.frame_start + 1
+    frames_dir = args.frames_dir or os.path.join(tmp, "frames")
+    say(f"rendering {total} frames at {args.size[0]}x{args.size[1]} with {args.engine} "
+        f"(song {args.start:g} s to {args.start + total / args.fps:.2f} s)")
+    out_dir, out_name = os.path.split(args.out)
+    partial = os.path.join(out_dir, f".{os.path.splitext(out_name)[0]}.rendering-{os.getpid()}.mp4")
+    try:
+        frame_files, rendered = _render_pngs(bpy, scene, args, frames_dir, scene.frame_start, scene.frame_end)
+        with QuietStdout() as terminal:
             t0 = time.perf_counter()
             sound_path = bpy.path.abspath(strip.sound.filepath)
             try:
@@ -297,24 +366,35 @@ def render(bpy, args, tmp):
         f"{time.perf_counter() - started:.1f} s in all")
     if args.frames_dir:
         say(f"frames: {frames_dir}/frame_####.png")
-    if args.blend:
-        save_blend(bpy, scene, args)
 
 
-def save_blend(bpy, scene, args):
-    """The scene as an artist gets it: Render Animation writes the same MP4."""
+def save_blend(bpy, scene, strip, args):
+    """The scene as an artist or a farm gets it: Render Animation writes the same MP4
+    (when --out was rendered), else PNG frames (into --frames-dir, or frames/ beside the
+    .blend). The song is packed into the file unless --no-pack (then its absolute path)."""
     import _render_scene as rs
 
-    rs.movie_output(scene, args.out)
+    if args.out:
+        rs.movie_output(scene, args.out)
+    else:
+        rs.png_output(scene, os.path.join(args.frames_dir, "frame_") if args.frames_dir else "//frames/frame_")
+    sound = strip.sound
+    if args.no_pack:
+        sound.filepath = bpy.path.abspath(sound.filepath, library=sound.library)
+    elif sound.packed_file is None:
+        sound.pack()
     folder, name = os.path.split(args.blend)
     partial = os.path.join(folder, f".{os.path.splitext(name)[0]}.saving-{os.getpid()}.blend")
     try:
-        bpy.ops.wm.save_as_mainfile(filepath=partial, copy=True, compress=True)
+        # relative_remap off: saving under a temporary name must not rewrite the song's path
+        bpy.ops.wm.save_as_mainfile(filepath=partial, copy=True, compress=True, relative_remap=False)
         os.replace(partial, args.blend)
     finally:
         if os.path.exists(partial):
             os.remove(partial)
-    say(f"scene: {args.blend}")
+    song = "packed inside" if sound.packed_file is not None else f"at {sound.filepath}"
+    say(f"scene: {args.blend} (frames {scene.frame_start}-{scene.frame_end}, song {song}, "
+        f"renders to {scene.render.filepath})")
 
 
 def main(argv=None):
@@ -328,7 +408,7 @@ def main(argv=None):
         check_args(args)
         tmp = tempfile.mkdtemp(prefix="m2d_render_")
         bpy = start_blender(tmp)
-        render(bpy, args, tmp)
+        run(bpy, args, tmp)
     except DanceError as exc:
         print(f"error: {exc}", file=sys.stderr, flush=True)
         return 2

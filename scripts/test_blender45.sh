@@ -21,4 +21,5 @@ if [[ "${KEEP_VENV:-0}" != 1 || ! -x .venv45/bin/python ]]; then
 fi
 .venv45/bin/python -c "import bpy; print('Blender', bpy.app.version_string)"
 exec .venv45/bin/python -m pytest -q tests/test_addon_extension.py tests/test_addon_generate.py \
-  tests/test_addon_rigs.py tests/test_addon_install.py tests/test_addon_modal.py tests/test_lifting.py "$@"
+  tests/test_addon_rigs.py tests/test_addon_install.py tests/test_addon_modal.py tests/test_addon_workflow.py \
+  tests/test_addon_avatar.py tests/test_render_headless.py tests/lift/test_lifting.py "$@"

@@ -194,3 +194,18 @@ def test_generate_turns_on_audio_sync_and_frames_the_dancer(env):
     centre = 0.5 * (heads.min(axis=0) + heads.max(axis=0))
     assert np.linalg.norm(np.array(view.view_location) - centre) < 0.2
     assert 1.0 < view.view_distance < 20.0
+
+
+def test_a_packed_song_whose_file_is_gone_still_detects_and_generates(env, tmp_path):
+    bpy, _, _ = env
+    addon_env.fresh_scene(bpy, fps=FPS)
+    song = tmp_path / "farm_song.ogg"
+    song.write_bytes(open(SONG, "rb").read())
+    assert bpy.ops.dance.load_music(filepath=str(song)) == {"FINISHED"}
+    scene = bpy.context.scene
+    next(s for s in scene.sequence_editor.strips_all if s.type == "SOUND").sound.pack()
+    song.unlink()  # the .blend opened on another machine
+    assert bpy.ops.dance.detect_styles() == {"FINISHED"}
+    assert ("ballet", 1) in _marks(scene)
+    assert bpy.ops.dance.generate(seed=1, style="AUTO", target="AVATAR") == {"FINISHED"}
+    assert bpy.data.objects["Dancer"].animation_data.action.name == "farm_song seed 1"

@@ -70,8 +70,24 @@ out["blend"] = {
     "camera_keyed": scene.camera is not None and scene.camera.animation_data is not None,
     "dancer_action": bpy.data.objects["Dancer"].animation_data.action.name,
     "sounds": [s.type for s in scene.sequence_editor.strips_all],
+    "packed": [s.sound.packed_file is not None for s in scene.sequence_editor.strips_all],
 }
 print("RESULT " + json.dumps(out))
+"""
+
+# Opens a saved scene in a fresh Blender: its song, output and range.
+OPEN_BLEND = r"""
+import json, os, sys, tempfile
+os.environ["HOME"] = tempfile.mkdtemp()
+import bpy
+bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
+scene = bpy.context.scene
+sound = next(s for s in scene.sequence_editor.strips_all if s.type == "SOUND").sound
+packed = sound.packed_file
+print("RESULT " + json.dumps({
+    "packed_bytes": None if packed is None else bytes(packed.data).hex(),
+    "filepath": sound.filepath, "range": [scene.frame_start, scene.frame_end],
+    "output": bpy.path.abspath(scene.render.filepath), "format": scene.render.image_settings.file_format}))
 """
 
 
@@ -132,6 +148,7 @@ def test_blend_opens_as_the_render_scene(rendered):
     assert (scene["format"], scene["codec"], scene["audio"]) == ("FFMPEG", "H264", "AAC")
     assert scene["camera_keyed"] and scene["dancer_action"] == "demo_song seed 5"
     assert scene["sounds"] == ["SOUND"]  # the song; the encode scene is gone
+    assert scene["packed"] == [True]  # inside the file: a farm node needs no copy of the song
 
 
 @pytest.mark.parametrize("change, setting", [
@@ -143,16 +160,75 @@ def test_blend_opens_as_the_render_scene(rendered):
     ({"--seed": "-1"}, "--seed"),
     ({"--seed": "99999999999999999999999"}, "--seed"),
     ({"--style": "auto", "--classifier": "missing_classifier.npz"}, "--classifier"),
+    ({"--frames": "14-10", "--frames-dir": "chunk"}, "--frames"),
+    ({"--frames": "10-14"}, "--frames-dir"),
+    ({"--no-pack": None}, "--no-pack"),
+    ({"--out": None}, "nothing to write"),
 ])
 def test_bad_input_one_line_nonzero_and_no_file(tmp_path, weights, change, setting):
     args = {"--audio": SONG, "--out": str(tmp_path / "dance.mp4"), "--seconds": "1", "--style": "salsa",
             "--engine": "WORKBENCH", "--resolution": "96x64", "--weights": weights}
-    args.update({k: str(tmp_path / v) if k in ("--audio", "--out", "--classifier") else v for k, v in change.items()})
-    proc = _run([x for kv in args.items() for x in kv], timeout=60)
+    paths = ("--audio", "--out", "--classifier", "--frames-dir")
+    args.update({k: str(tmp_path / v) if k in paths and v else v for k, v in change.items()})
+    if change.get("--out", "") is None:
+        del args["--out"]
+    proc = _run([x for kv in args.items() for x in kv if x is not None], timeout=60)
     assert proc.returncode != 0
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and setting in lines[0], proc.stderr
     assert os.listdir(tmp_path) == []
+
+
+def _open_blend(path):
+    proc = subprocess.run([sys.executable, "-c", OPEN_BLEND, str(path)], cwd=REPO, env=ENV, capture_output=True,
+                          text=True, timeout=120)
+    line = next((l for l in proc.stdout.splitlines() if l.startswith("RESULT ")), None)
+    assert line, proc.stdout[-2000:] + proc.stderr[-2000:]
+    return json.loads(line[len("RESULT "):])
+
+
+def test_a_chunk_of_frames_is_the_same_pngs_and_the_blend_carries_the_song(rendered, weights, tmp_path):
+    _, folder, _ = rendered
+    song = tmp_path / "song.ogg"
+    song.write_bytes(open(SONG, "rb").read())
+    chunk, blend, out = tmp_path / "chunk", tmp_path / "scene.blend", tmp_path / "dance.mp4"
+    first = FIRST + 10
+    proc = _run(["--audio", str(song), "--out", str(out), "--start", str(START), "--seconds", str(SECONDS),
+                 "--resolution", f"{SIZE[0]}x{SIZE[1]}", "--engine", "workbench", "--style", "salsa",
+                 "--seed", "5", "--weights", weights, "--frames", f"{first}-{first + 4}", "--frames-dir", str(chunk),
+                 "--blend", str(blend)])
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    names = [f"frame_{first + i:04d}.png" for i in range(5)]
+    assert sorted(os.listdir(chunk)) == names  # exactly the five frames asked for
+    assert not out.exists() and "is not written" in proc.stdout  # no MP4 from a chunk
+    for name in names:  # the chunk's camera is the whole render's: the same pixels
+        assert (chunk / name).read_bytes() == (folder / "frames" / name).read_bytes(), name
+    song.unlink()  # a farm node without the song
+    saved = _open_blend(blend)
+    assert bytes.fromhex(saved["packed_bytes"]) == open(SONG, "rb").read()
+    assert saved["range"] == [FIRST, FIRST + int(SECONDS * FPS) - 1]  # the whole scene, not the chunk
+    assert saved["format"] == "PNG" and saved["output"] == str(chunk / "frame_")
+
+
+def test_blend_alone_sets_up_without_rendering_and_no_pack_keeps_an_absolute_path(weights, tmp_path):
+    blend = tmp_path / "scene.blend"
+    proc = _run(["--audio", SONG, "--blend", str(blend), "--no-pack", "--seconds", "1", "--style", "pop",
+                 "--resolution", f"{SIZE[0]}x{SIZE[1]}", "--weights", weights])
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert sorted(os.listdir(tmp_path)) == ["scene.blend"]  # nothing rendered
+    saved = _open_blend(blend)
+    assert saved["packed_bytes"] is None and saved["filepath"] == SONG
+    assert saved["range"] == [1, FPS] and saved["format"] == "PNG"
+    assert saved["output"] == str(tmp_path / "frames" / "frame_")  # frames/ beside the .blend
+
+
+def test_frames_outside_the_scene_are_refused_with_its_range(weights, tmp_path):
+    proc = _run(["--audio", SONG, "--frames", "20-30", "--frames-dir", str(tmp_path / "chunk"), "--seconds", "1",
+                 "--style", "salsa", "--resolution", f"{SIZE[0]}x{SIZE[1]}", "--weights", weights], timeout=120)
+    assert proc.returncode == 2
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: --frames 20-30") and "frames 1-24" in last and "Traceback" not in proc.stderr
+    assert os.listdir(tmp_path / "chunk") == []
 
 
 def test_unreadable_song_is_refused_after_blender_starts(tmp_path, weights):
