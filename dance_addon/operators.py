@@ -4,7 +4,7 @@ import os
 import traceback
 
 import bpy
-from bpy.props import EnumProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from ..core.errors import DanceError
 from ..core.motion.generate import MAX_SEED
@@ -116,6 +116,8 @@ class DANCE_OT_generate(bpy.types.Operator):
         items=[("ACTIVE", "Active Armature", "Animate the selected armature"),
                ("AVATAR", "Built-in Avatar", "Animate the built-in 'Dancer', creating it if needed")],
         description="Which armature the dance is keyed on")
+    beat_sync: BoolProperty(name="Sync to Beat", default=True,
+                            description="Time-warp the dance so its accents land on the music's beats")
 
     _timer = None
     _runner = None
@@ -123,7 +125,7 @@ class DANCE_OT_generate(bpy.types.Operator):
     def _request(self, context):
         prefs = preferences(context)
         return pipeline.Request(
-            seed=self.seed, style=self.style, strip=self.strip, target=self.target,
+            seed=self.seed, style=self.style, strip=self.strip, target=self.target, beat_sync=self.beat_sync,
             generator_path=prefs.generator_weights if prefs else "",
             classifier_path=prefs.classifier_weights if prefs else "",
             bone_map_folder=prefs.bone_map_folder if prefs else "")

@@ -33,6 +33,7 @@ class DANCE_PT_main(bpy.types.Panel):
         col.prop(settings, "style")
         col.prop(settings, "seed")
         col.prop(settings, "target")
+        col.prop(settings, "beat_sync")
         obj = context.active_object
         if settings.target == "ACTIVE" and (obj is None or obj.type != "ARMATURE"):
             col.label(text="Select an armature", icon="INFO")
@@ -41,6 +42,7 @@ class DANCE_PT_main(bpy.types.Panel):
         col.operator("dance.add_avatar", icon="ARMATURE_DATA")
         op = col.operator("dance.generate", icon="PLAY")
         op.seed, op.style, op.target, op.strip = settings.seed, settings.style, settings.target, settings.music_strip
+        op.beat_sync = settings.beat_sync
 
 
 def _draw_styles(layout, context):

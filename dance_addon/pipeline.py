@@ -20,6 +20,7 @@ from ..core.lift import retarget
 from ..core.lift.lifting import lift
 from ..core.motion.generate import check_seed, generate_dance
 from ..core.motion.runtime import GeneratorRuntime
+from ..core.music.beats import track as track_beats
 from ..core.music.decode import decode_audio
 from ..core.music.style_timeline import style_segments
 from ..core.music.timeline import markers_to_segments, style_id
@@ -37,6 +38,7 @@ class Request:
     style: str = "AUTO"
     strip: str = ""  # sound strip name; empty: the first sound strip
     target: str = "ACTIVE"  # or "AVATAR"
+    beat_sync: bool = True  # time-warp the dance onto the music's beats
     generator_path: str = ""
     classifier_path: str = ""
     bone_map_folder: str = ""
@@ -182,7 +184,9 @@ def _abspath(path):
 
 
 def _generate(job, context):
-    job.dance = generate_dance(job.runtime, job.duration, job.request.seed, job.result.segments, fps=job.fps)
+    beats = track_beats(job.samples, job.rate) if job.request.beat_sync else None
+    job.dance = generate_dance(job.runtime, job.duration, job.request.seed, job.result.segments, fps=job.fps,
+                               beats=beats, beat_sync=job.request.beat_sync)
 
 
 def _lift(job, context):

@@ -1,7 +1,7 @@
 """Scene settings of the Dance panel and the add-on preferences."""
 
 import bpy
-from bpy.props import CollectionProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from ..core.motion.generate import MAX_SEED
 from . import ADDON_ID
@@ -57,6 +57,9 @@ class DanceSettings(bpy.types.PropertyGroup):
         items=[("ACTIVE", "Active Armature", "Animate the selected armature (built-in avatar, metarig/Rigify or Mixamo bone names)"),
                ("AVATAR", "Built-in Avatar", "Animate the built-in 'Dancer', creating it if needed")],
         description="Which armature the dance is keyed on")
+    beat_sync: BoolProperty(
+        name="Sync to Beat", default=True,
+        description="Time-warp the dance (0.8-1.25x, smoothly) so its accents land on the music's beats")
     segments: CollectionProperty(
         type=DanceSegment, name="Detected Styles",
         description="The style segments Detect Styles found and the markers it wrote for them")
