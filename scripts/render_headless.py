@@ -55,6 +55,8 @@ def parse_args(argv):
                    help=f"random seed, 0 to {MAX_SEED} (others are refused): same seed and song, same dance (default 0)")
     p.add_argument("--style", default="auto", help="'auto' follows the music, or a style name of the model")
     p.add_argument("--fps", type=int, default=24, help="frames per second (default 24)")
+    p.add_argument("--beat-sync", choices=("on", "off"), default="on",
+                   help="time-warp the dance so its accents land on the music's beats (default on)")
     p.add_argument("--weights", default=DEFAULT_WEIGHTS, help="generator weights .npz (default assets/weights/generator.npz)")
     p.add_argument("--classifier", default="", help="style classifier .npz for --style auto (default assets/weights/classifier.npz)")
     p.add_argument("--frames-dir", default=None, help="also keep the rendered PNG frames in this folder")
@@ -257,11 +259,11 @@ def build_scene(bpy, args):
     _op(bpy.ops.dance.add_avatar)
     style = "AUTO" if args.style.strip().lower() == "auto" else args.style.strip()
     t0 = time.perf_counter()
-    _op(bpy.ops.dance.generate, seed=args.seed, style=style, target="AVATAR")
+    _op(bpy.ops.dance.generate, seed=args.seed, style=style, target="AVATAR", beat_sync=args.beat_sync == "on")
     rig = bpy.data.objects["Dancer"]
     info = rig.animation_data.action.get("music_to_dance", {})
-    say(f"dance: {song_seconds:.1f} s song, seed {args.seed}, styles {info.get('styles', '?')} "
-        f"({time.perf_counter() - t0:.1f} s)")
+    say(f"dance: {song_seconds:.1f} s song, seed {args.seed}, styles {info.get('styles', '?')}, "
+        f"beat sync {args.beat_sync} ({time.perf_counter() - t0:.1f} s)")
 
     first = int(strip.frame_start + round(args.start * args.fps))
     if first > song_end:
