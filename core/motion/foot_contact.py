@@ -40,14 +40,15 @@ def _idx(name):
 
 
 def running_percentile(values, window, q):
-    """Percentile q over a centred window (edges use the samples there are)."""
+    """Percentile q over a centred window; the ends are extended by reflection (vectorised:
+    a 3-minute song takes milliseconds)."""
     values = np.asarray(values, dtype=np.float64)
-    half = max(int(window) // 2, 0)
-    if half == 0 or len(values) < 2:
+    half = min(max(int(window) // 2, 0), len(values) - 1)
+    if half <= 0:
         return values.copy()
-    padded = np.concatenate([np.full(half, np.nan), values, np.full(half, np.nan)])
+    padded = np.pad(values, half, mode="reflect")
     view = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1)
-    return np.nanpercentile(view, q, axis=1)
+    return np.percentile(view, q, axis=1)
 
 
 def _runs(mask):
