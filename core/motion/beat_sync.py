@@ -6,13 +6,15 @@ onto the music's beats.
    fixed points of the warp), choose the accent grid: every beat, or every second beat
    (4/4 and faster music, when the segment's own motion accents are slow enough; see
    choose_level), and assign motion beats to grid beats by dynamic programming: each
-   assigned motion beat is a knot (music beat time, source time); the secant playback rate
+   assigned motion beat is a knot (output time: the frame of its music beat or the frame
+   next to it, both within the +-1 frame of "on the beat"; source time); the secant playback rate
    between knots stays within ASSIGN_RATE, changes little from one knot interval to the
    next, and assigning as many (deep) motion beats as possible comes first, warping as
    little as possible second. A motion beat that cannot be moved far enough stays where
    the warp takes it.
-2. The warp is the monotone cubic (PCHIP) through the knots: C1, so the playback rate is
-   continuous; the rate is checked on a fine grid against RATE_BOUNDS and MAX_RATE_STEP
+2. The warp is a monotone map through the knots whose playback rate is continuous and
+   flat at each knot (PCHIP's slope there; see _hermite), so a moved motion beat keeps
+   its shape; the rate is checked on a fine grid against RATE_BOUNDS and MAX_RATE_STEP
    (the most it may change within one beat), and a knot next to a violation is dropped
    until none is left.
 3. The poses are sampled along the warp with Catmull-Rom interpolation: every output frame
@@ -28,7 +30,7 @@ import numpy as np
 from ..metrics.beats import motion_beat_frames
 
 RATE_BOUNDS = (0.8, 1.25)  # local playback rate, source seconds per output second
-ASSIGN_RATE = (0.85, 1.18)  # secant rates between knots: PCHIP's overshoot stays inside RATE_BOUNDS
+ASSIGN_RATE = (0.85, 1.18)  # secant rates between knots: headroom for the rate's bump inside an interval
 MAX_RATE_STEP = 0.2  # most the rate may change within any one beat
 MAX_KNOT_RATE_STEP = 0.25  # most the secant rate may change from one knot interval to the next
 MAX_SHIFT = 0.6  # s: farthest grid beat a motion beat may be moved to
@@ -44,7 +46,7 @@ FAST_BEAT = 0.4  # s (150 BPM): faster beats may be accented every second one
 
 @dataclass
 class Warp:
-    """Monotone map from output time t to source time s: cubic Hermite through knots."""
+    """Monotone map from output time t to source time s through knots (see _hermite)."""
     t: np.ndarray  # knot output times (s), strictly increasing, first 0, last the duration
     s: np.ndarray  # knot source times (s), strictly increasing
     slopes: np.ndarray  # ds/dt at the knots
@@ -70,7 +72,7 @@ class SyncReport:
 
 def pchip_slopes(x, y):
     """Fritsch-Carlson / Fritsch-Butland slopes of the monotone cubic through (x, y), as
-    scipy's PchipInterpolator (three-point ends, sign-corrected)."""
+    scipy's PchipInterpolator (three-point ends, sign-corrected; equal to 1e-15)."""
     x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
     h = np.diff(x)
     delta = np.diff(y) / h
@@ -247,8 +249,8 @@ def _rate_problems(warp, period, fps_check=100.0):
 
 
 def build_warp(knots, pins, period):
-    """PCHIP through pins + knots; knots next to a rate violation are dropped until the
-    rate keeps RATE_BOUNDS and MAX_RATE_STEP. knots: list of (t, s, dip); pins: sorted
+    """The warp through pins + knots (rates at the knots: PCHIP slopes); knots next to a
+    rate violation are dropped until the rate keeps RATE_BOUNDS and MAX_RATE_STEP. knots: list of (t, s, dip); pins: sorted
     fixed points (0 ... duration). Returns (warp, kept knots, (min, max rate, max step))."""
     knots = sorted(knots)
     pin_set = set(pins)
