@@ -8,6 +8,7 @@ import importlib.util
 TRAINERS = {
     "gan": "..train.gan",
     "classifier": "..train.classifier",
+    "lifter": "..train.lifter",
 }
 
 

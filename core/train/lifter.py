@@ -1,0 +1,399 @@
+"""`python -m core train lifter`: the learned 2D-to-3D lifter (core.lift.learned) trained
+in torch on CMU motion capture seen by virtual cameras (core.lift.views), on the
+training trials only (core.lift.mocap: the GAN's own held-out trials stay held out).
+
+Each step draws `batch` windows: a training trial (styles weighted by the square root
+of their frames, so ballet and pop are not drowned by salsa), a start, a playback speed
+(0.8-1.25x), a camera and a mirror; the 2D is put in body units and damaged like
+generated poses (views.corrupt); the network sees `receptive_field + frames - 1` input
+frames and predicts `frames` output frames (edge frames replicated, as at inference).
+
+Loss (3D torso units): mean per-joint position error; + `--bone-weight` x (each bone's
+error against its true length + its spread over the window's frames); + `--symmetry-weight`
+x |left - right| of mirrored bones; + `--velocity-weight` x the error of the frame-to-frame
+motion (against jitter and depth flips). Every random draw comes from (seed, epoch), so a
+resumed run continues exactly; a checkpoint and an exported RUN/lifter.npz are written
+after every epoch, and RUN/log.jsonl holds the losses and the held-out MPJPE (mm)."""
+
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+from ..atomic import write_atomically
+from ..errors import DanceError
+from ..lift import learned, views
+from ..lift.lifting import FROM, TO
+from ..lift.mocap import LIFTER_FPS, load_mocap
+from ..skeleton import EDGES, MIRROR
+from ..weights import save_weights
+
+CHECKPOINT = "checkpoint.pt"
+LOG = "log.jsonl"
+EXPORT = "lifter.npz"
+BN_EPS = 1e-5
+VAL_WINDOWS = 192
+SETTINGS = ("seed", "channels", "filter_widths", "dropout", "batch", "frames", "steps_per_epoch", "lr",
+            "final_lr", "epochs", "bone_weight", "symmetry_weight", "velocity_weight", "max_yaw", "noise",
+            "data", "fps")
+
+
+def _mirrored_bones():
+    index = {(a, b): e for e, (a, b) in enumerate(EDGES)}
+    pairs = []
+    for e, (a, b) in enumerate(EDGES):
+        m = index.get((MIRROR[a], MIRROR[b]))
+        if m is not None and m > e:
+            pairs.append((e, m))
+    return np.array(pairs)
+
+
+MIRRORED_BONES = _mirrored_bones()
+
+
+def add_train_parser(sub):
+    p = sub.add_parser("lifter", help="train the learned 2D-to-3D lifter on CMU motion capture")
+    p.add_argument("--data", required=True, help="CMU motion-capture folder (NN.asf + NN_MM.amc)")
+    p.add_argument("--out", required=True, help="run folder (checkpoint, log, exported lifter.npz)")
+    p.add_argument("--cache", default=None, help="folder for the prepared 3D motion (default RUN/cache)")
+    p.add_argument("--epochs", type=int, default=40)
+    p.add_argument("--steps-per-epoch", type=int, default=150)
+    p.add_argument("--batch", type=int, default=64, help="windows per step")
+    p.add_argument("--frames", type=int, default=32, help="output frames per window")
+    p.add_argument("--channels", type=int, default=256)
+    p.add_argument("--filter-widths", default="3,3,3,3",
+                   help="comma-separated odd widths; the receptive field is their product (3,3,3,3: 81 frames)")
+    p.add_argument("--dropout", type=float, default=0.2)
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--final-lr", type=float, default=1e-4, help="learning rate of the last epoch (exponential decay)")
+    p.add_argument("--bone-weight", type=float, default=0.5)
+    p.add_argument("--symmetry-weight", type=float, default=0.5)
+    p.add_argument("--velocity-weight", type=float, default=1.0)
+    p.add_argument("--max-yaw", type=float, default=60.0, help="camera yaw range (degrees) around the dancer's facing")
+    p.add_argument("--noise", type=float, default=1.0, help="strength of the generated-pose damage (0: clean 2D)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
+    p.add_argument("--resume", action="store_true", help="continue from RUN/checkpoint.pt")
+    p.set_defaults(run=run)
+    return p
+
+
+def parse_widths(text):
+    try:
+        widths = tuple(int(w) for w in str(text).split(","))
+    except ValueError:
+        raise DanceError(f"--filter-widths must be comma-separated odd numbers, e.g. 3,3,3,3; got '{text}'") from None
+    if not widths or any(w < 1 or w % 2 == 0 for w in widths):
+        raise DanceError(f"--filter-widths must be odd positive numbers, e.g. 3,3,3,3; got '{text}'")
+    return widths
+
+
+# ---------------------------------------------------------------- model
+
+def make_model(channels, filter_widths, dropout=0.2):
+    """The torch network of core.lift.learned (batch norm not yet folded)."""
+    import torch
+    from torch import nn
+
+    class TemporalLifter(nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.channels, self.filter_widths = int(channels), tuple(filter_widths)
+            self.expand = nn.Conv1d(learned.IN_CHANNELS, channels, filter_widths[0], bias=False)
+            self.expand_bn = nn.BatchNorm1d(channels, momentum=0.1, eps=BN_EPS)
+            self.dilated, self.dilated_bn, self.point, self.point_bn = (nn.ModuleList() for _ in range(4))
+            dilation = filter_widths[0]
+            self.pads = []
+            for width in filter_widths[1:]:
+                self.pads.append((width - 1) * dilation // 2)
+                self.dilated.append(nn.Conv1d(channels, channels, width, dilation=dilation, bias=False))
+                self.dilated_bn.append(nn.BatchNorm1d(channels, momentum=0.1, eps=BN_EPS))
+                self.point.append(nn.Conv1d(channels, channels, 1, bias=False))
+                self.point_bn.append(nn.BatchNorm1d(channels, momentum=0.1, eps=BN_EPS))
+                dilation *= width
+            self.shrink = nn.Conv1d(channels, learned.OUT_CHANNELS, 1)
+            self.drop = nn.Dropout(dropout)
+
+        def forward(self, x):
+            """(B, T, 48) -> (B, T - receptive field + 1, 72)."""
+            h = x.transpose(1, 2)
+            h = self.drop(torch.relu(self.expand_bn(self.expand(h))))
+            for i, pad in enumerate(self.pads):
+                res = h[:, :, pad:h.shape[2] - pad]
+                h = self.drop(torch.relu(self.dilated_bn[i](self.dilated[i](h))))
+                h = res + self.drop(torch.relu(self.point_bn[i](self.point[i](h))))
+            return self.shrink(h).transpose(1, 2)
+
+    return TemporalLifter()
+
+
+def _fold(conv, bn):
+    w = conv.weight.detach().double().cpu().numpy()
+    scale = (bn.weight.detach().double() / (bn.running_var.detach().double() + bn.eps).sqrt()).cpu().numpy()
+    bias = (bn.bias.detach().double().cpu().numpy() - bn.running_mean.detach().double().cpu().numpy() * scale)
+    return (w * scale[:, None, None]).astype(np.float32), bias.astype(np.float32)
+
+
+def exported_arrays(model):
+    """Batch norm folded into the convolutions: the arrays of core.lift.learned.layer_shapes."""
+    arrays = {}
+    arrays["expand.w"], arrays["expand.b"] = _fold(model.expand, model.expand_bn)
+    for i in range(len(model.pads)):
+        arrays[f"block{i}.dilated.w"], arrays[f"block{i}.dilated.b"] = _fold(model.dilated[i], model.dilated_bn[i])
+        arrays[f"block{i}.point.w"], arrays[f"block{i}.point.b"] = _fold(model.point[i], model.point_bn[i])
+    arrays["shrink.w"] = model.shrink.weight.detach().cpu().numpy().astype(np.float32)
+    arrays["shrink.b"] = model.shrink.bias.detach().cpu().numpy().astype(np.float32)
+    return arrays
+
+
+def export_lifter(model, path, fps=LIFTER_FPS, extra=None):
+    meta = {"kind": learned.KIND, "architecture_version": 1, "channels": model.channels,
+            "filter_widths": list(model.filter_widths), "fps": float(fps),
+            "input": "24 joints (BODY_25 without MidHip) minus the mid-hip, / the median 2D torso length",
+            "output": "24 joints minus the mid-hip, avatar frame (X right, Y away from the camera, Z up), "
+                      "3D torso lengths"}
+    meta.update(extra or {})
+    save_weights(path, exported_arrays(model), meta)
+    return path
+
+
+def parameter_count(model):
+    return int(sum(p.numel() for p in model.parameters()))
+
+
+# ---------------------------------------------------------------- data
+
+def _take(sequence, first, count, speed):
+    """`count` frames of (T, 25, 3) from fractional frame `first` every `speed` frames,
+    linearly interpolated; frames beyond the ends repeat the end frames."""
+    pos = np.clip(first + np.arange(count) * speed, 0, len(sequence) - 1)
+    lo = np.floor(pos).astype(np.int64)
+    hi = np.minimum(lo + 1, len(sequence) - 1)
+    frac = (pos - lo)[:, None, None]
+    return sequence[lo] * (1.0 - frac) + sequence[hi] * frac
+
+
+def make_pair(sequence, rng, length, out_frames, max_yaw, noise, speed_range=(0.8, 1.25), view=None, first=None):
+    """One training pair from a (T, 25, 3) world sequence: (x (length, 48) float32,
+    y (out_frames, 25, 3) root-relative avatar-frame truth, 3D torso units, torso metres)."""
+    speed = rng.uniform(*speed_range) if speed_range else 1.0
+    half = (length - out_frames) // 2
+    if first is None:
+        span = (length - 1) * speed
+        first = rng.uniform(-half * speed, max(len(sequence) - 1 - span + half * speed, -half * speed))
+    world = _take(sequence, first, length, speed)
+    view = view or views.sample_view(world, rng, max_yaw=max_yaw)
+    image, avatar = views.render(world, view)
+    poses = views.corrupt(views.body_units(image), rng, noise)
+    truth = avatar[half:half + out_frames]
+    rel = truth - truth[:, 8:9]
+    torso = float(np.median(np.linalg.norm(rel[:, 1], axis=-1)))
+    return learned.network_input(poses), rel / max(torso, 1e-6), torso
+
+
+class PairSampler:
+    """Batches of training pairs from the training trials of a MocapSet."""
+
+    def __init__(self, mocap, indices, receptive_field, out_frames, max_yaw, noise):
+        self.mocap, self.indices = mocap, list(indices)
+        if not self.indices:
+            raise DanceError("no training trials: the motion-capture folder has only held-out trials")
+        self.length = receptive_field + out_frames - 1
+        self.out_frames, self.max_yaw, self.noise = out_frames, max_yaw, noise
+        frames = np.array([len(mocap.sequences[i]) for i in self.indices], dtype=np.float64)
+        styles = [mocap.styles[i] for i in self.indices]
+        style_frames = {s: frames[[k for k, t in enumerate(styles) if t == s]].sum() for s in set(styles)}
+        # within a style by frames; styles by the square root of their frames
+        weights = np.array([f / style_frames[s] * np.sqrt(style_frames[s]) for f, s in zip(frames, styles)])
+        self.weights = weights / weights.sum()
+
+    def batch(self, rng, size):
+        xs, ys = [], []
+        for i in rng.choice(self.indices, size=size, p=self.weights):
+            x, y, _ = make_pair(self.mocap.sequences[i], rng, self.length, self.out_frames, self.max_yaw, self.noise)
+            xs.append(x)
+            ys.append(y)
+        return np.stack(xs), np.stack(ys).astype(np.float32)
+
+
+def validation_pairs(mocap, receptive_field, out_frames, count=VAL_WINDOWS, seed=12345):
+    """Fixed held-out windows (same for every epoch and run): undamaged 2D, speed 1,
+    +-60 degree cameras; (x, y, torso metres)."""
+    rng = np.random.default_rng(seed)
+    indices = mocap.split("val")
+    length = receptive_field + out_frames - 1
+    xs, ys, torsos = [], [], []
+    for k in range(count):
+        seq = mocap.sequences[indices[k % len(indices)]]
+        x, y, t = make_pair(seq, rng, length, out_frames, 60.0, 0.0, speed_range=None)
+        xs.append(x)
+        ys.append(y)
+        torsos.append(t)
+    return np.stack(xs), np.stack(ys).astype(np.float32), np.array(torsos, dtype=np.float32)
+
+
+# ---------------------------------------------------------------- training
+
+def lifter_loss(torch, pred_flat, truth, weights):
+    """pred_flat (B, T, 72), truth (B, T, 25, 3) -> (total, parts dict)."""
+    b, t = pred_flat.shape[:2]
+    pred = torch.zeros_like(truth)
+    pred[:, :, list(learned.INPUT_JOINTS)] = pred_flat.reshape(b, t, len(learned.INPUT_JOINTS), 3)
+    mpjpe = (pred - truth).norm(dim=-1).mean()
+    frm, to = list(FROM), list(TO)
+    lengths = (pred[:, :, to] - pred[:, :, frm]).norm(dim=-1)  # (B, T, 24)
+    true_lengths = (truth[:, :, to] - truth[:, :, frm]).norm(dim=-1)
+    bone = (lengths - true_lengths).abs().mean() + lengths.std(dim=1).mean()
+    left, right = list(MIRRORED_BONES[:, 0]), list(MIRRORED_BONES[:, 1])
+    symmetry = (lengths[:, :, left] - lengths[:, :, right]).abs().mean()
+    velocity = ((pred[:, 1:] - pred[:, :-1]) - (truth[:, 1:] - truth[:, :-1])).norm(dim=-1).mean()
+    total = mpjpe + weights["bone"] * bone + weights["symmetry"] * symmetry + weights["velocity"] * velocity
+    return total, {"loss": float(total.detach()), "mpjpe": float(mpjpe.detach()), "bone": float(bone.detach()),
+                   "symmetry": float(symmetry.detach()),
+                   "velocity": float(velocity.detach())}
+
+
+class LifterTrainer:
+    def __init__(self, mocap, config):
+        import torch
+
+        self.torch = torch
+        self.config = dict(config)
+        self.widths = tuple(config["filter_widths"])
+        self.rf = learned.receptive_field(self.widths)
+        torch.manual_seed(config["seed"])
+        self.model = make_model(config["channels"], self.widths, config["dropout"])
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config["lr"], amsgrad=True)
+        self.sampler = PairSampler(mocap, mocap.split("train"), self.rf, config["frames"], config["max_yaw"],
+                                   config["noise"])
+        self.val = validation_pairs(mocap, self.rf, config["frames"]) if mocap.split("val") else None
+        self.weights = {"bone": config["bone_weight"], "symmetry": config["symmetry_weight"],
+                        "velocity": config["velocity_weight"]}
+        self.epoch = 0
+
+    def lr_at(self, epoch):
+        c = self.config
+        if c["epochs"] <= 1:
+            return c["lr"]
+        return c["lr"] * (c["final_lr"] / c["lr"]) ** (epoch / (c["epochs"] - 1))
+
+    def train_epoch(self, progress=None):
+        torch, c = self.torch, self.config
+        rng = np.random.default_rng([c["seed"], self.epoch])
+        torch.manual_seed(c["seed"] * 100003 + self.epoch)
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.lr_at(self.epoch)
+        self.model.train()
+        sums = {}
+        for step in range(c["steps_per_epoch"]):
+            x, y = self.sampler.batch(rng, c["batch"])
+            pred = self.model(torch.from_numpy(x))
+            loss, parts = lifter_loss(torch, pred, torch.from_numpy(y), self.weights)
+            self.optimizer.zero_grad()
+            loss.backward()
+            self.optimizer.step()
+            for k, v in parts.items():
+                sums[k] = sums.get(k, 0.0) + v
+            if progress:
+                progress.update(self.epoch + 1, self.epoch * c["steps_per_epoch"] + step + 1,
+                                {k: v / (step + 1) for k, v in sums.items()})
+        self.epoch += 1
+        return {k: v / c["steps_per_epoch"] for k, v in sums.items()}
+
+    def validate(self):
+        """Held-out MPJPE in mm (root-relative, joints in metres via each window's torso)."""
+        if self.val is None:
+            return None
+        torch = self.torch
+        x, y, torso = self.val
+        self.model.eval()
+        with torch.no_grad():
+            pred = self.model(torch.from_numpy(x)).numpy()
+        self.model.train()
+        pred = learned.network_output(pred.reshape(-1, pred.shape[-1])).reshape(y.shape)
+        err = np.linalg.norm(pred - y, axis=-1).mean(axis=(1, 2)) * torso
+        return float(1000 * err.mean())
+
+    def state(self):
+        return {"model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(), "epoch": self.epoch,
+                "config": self.config}
+
+    def load_state(self, state):
+        self.model.load_state_dict(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.epoch = int(state["epoch"])
+
+
+def _config(args):
+    return {"seed": args.seed, "channels": args.channels, "filter_widths": list(parse_widths(args.filter_widths)),
+            "dropout": args.dropout, "batch": args.batch, "frames": args.frames,
+            "steps_per_epoch": args.steps_per_epoch, "lr": args.lr, "final_lr": args.final_lr, "epochs": args.epochs,
+            "bone_weight": args.bone_weight, "symmetry_weight": args.symmetry_weight,
+            "velocity_weight": args.velocity_weight, "max_yaw": args.max_yaw, "noise": args.noise,
+            "data": os.path.abspath(args.data), "fps": LIFTER_FPS}
+
+
+def _check(config):
+    for key in ("epochs", "steps_per_epoch", "batch", "frames", "channels"):
+        if config[key] < 1:
+            raise DanceError(f"--{key.replace('_', '-')} must be at least 1, got {config[key]}")
+    for key in ("bone_weight", "symmetry_weight", "velocity_weight", "noise", "dropout"):
+        if config[key] < 0:
+            raise DanceError(f"--{key.replace('_', '-')} must be 0 or positive, got {config[key]}")
+    if not (0 < config["final_lr"] and 0 < config["lr"]):
+        raise DanceError("--lr and --final-lr must be positive")
+
+
+def run(args):
+    import torch
+
+    from .gan import Progress
+
+    torch.set_num_threads(max(1, args.threads))
+    config = _config(args)
+    _check(config)
+    os.makedirs(args.out, exist_ok=True)
+    ckpt_path = os.path.join(args.out, CHECKPOINT)
+    if os.path.exists(ckpt_path) and not args.resume:
+        raise DanceError(f"{args.out} already holds a run: pass --resume to continue it, or choose another --out")
+    log = lambda message: print(message, file=sys.stderr, flush=True)  # noqa: E731
+    mocap = load_mocap(args.data, args.cache or os.path.join(args.out, "cache"), log=log)
+    trainer = LifterTrainer(mocap, config)
+    if args.resume:
+        if not os.path.isfile(ckpt_path):
+            raise DanceError(f"--resume: {args.out} holds no {CHECKPOINT} to continue")
+        state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+        changed = sorted(k for k in SETTINGS if state["config"].get(k) != config.get(k))
+        if changed:
+            raise DanceError(f"--resume with different settings than the run in {args.out}: {', '.join(changed)}")
+        trainer.load_state(state)
+    with open(os.path.join(args.out, "config.json"), "w") as f:
+        json.dump(config, f, indent=2)
+    train_idx, val_idx = mocap.split("train"), mocap.split("val")
+    log(f"training on {len(train_idx)} trials ({mocap.frames(train_idx)} frames at {mocap.fps:g} fps), "
+        f"held out {len(val_idx)} ({', '.join(mocap.trials[i] for i in val_idx)}); "
+        f"{parameter_count(trainer.model)} parameters, receptive field {trainer.rf} frames")
+    start = time.time()
+    progress = Progress(config["epochs"] * config["steps_per_epoch"], first_step=trainer.epoch * config["steps_per_epoch"],
+                        budget_seconds=args.max_minutes * 60 if args.max_minutes else None)
+    while trainer.epoch < config["epochs"]:
+        t0 = time.time()
+        losses = trainer.train_epoch(progress)
+        record = {"epoch": trainer.epoch, "seconds": round(time.time() - t0, 2), "lr": trainer.lr_at(trainer.epoch - 1),
+                  **{k: round(v, 5) for k, v in losses.items()}, "val_mpjpe_mm": trainer.validate()}
+        write_atomically(ckpt_path, lambda tmp: torch.save(trainer.state(), tmp))
+        export_lifter(trainer.model, os.path.join(args.out, EXPORT),
+                      extra={"epoch": trainer.epoch, "training": {k: config[k] for k in SETTINGS if k != "data"}})
+        with open(os.path.join(args.out, LOG), "a") as f:
+            f.write(json.dumps(record) + "\n")
+        held = "" if record["val_mpjpe_mm"] is None else f", held-out MPJPE {record['val_mpjpe_mm']:.1f} mm"
+        log(f"epoch {trainer.epoch}/{config['epochs']}: loss {losses['loss']:.4f} mpjpe {losses['mpjpe']:.4f} "
+            f"torso lengths{held}, {record['seconds']:.0f} s")
+        if args.max_minutes and time.time() - start > args.max_minutes * 60:
+            log(f"stopping after epoch {trainer.epoch}: --max-minutes {args.max_minutes} reached")
+            break
+    log(f"exported {os.path.join(args.out, EXPORT)}")
+    return 0

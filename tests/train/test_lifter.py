@@ -1,0 +1,128 @@
+"""Training the learned lifter (core/train/lifter.py) on a tiny synthetic fixture:
+torch and numpy agree, training lowers the loss, runs are reproducible and resume exactly,
+and the command line refuses bad settings with one clear error."""
+
+import argparse
+import os
+
+import numpy as np
+import pytest
+import torch
+from lift.dances import synthetic_dance
+
+from core.cli import train as train_cli
+from core.data.camera import Camera
+from core.errors import DanceError
+from core.lift import learned, views
+from core.lift.mocap import MocapSet
+from core.train import lifter as tl
+
+TINY = {"seed": 0, "channels": 32, "filter_widths": [3, 3], "dropout": 0.0, "batch": 4, "frames": 8,
+        "steps_per_epoch": 3, "lr": 3e-3, "final_lr": 1e-3, "epochs": 2, "bone_weight": 0.5,
+        "symmetry_weight": 0.5, "velocity_weight": 1.0, "max_yaw": 60.0, "noise": 1.0, "data": "fixture",
+        "fps": 24.0}
+
+
+@pytest.fixture(scope="module")
+def mocap():
+    seqs = [synthetic_dance(n=120, seed=s).astype(np.float32) for s in range(4)]
+    return MocapSet(trials=("a_1", "a_2", "b_1", "b_2"), styles=("ballet", "salsa", "ballet", "salsa"),
+                    sequences=seqs, is_val=np.array([False, False, False, True]), fps=24.0)
+
+
+def _random_batch_norm(model, seed=1):
+    g = torch.Generator().manual_seed(seed)
+    for module in model.modules():
+        if isinstance(module, torch.nn.BatchNorm1d):
+            module.running_mean.copy_(torch.randn(module.num_features, generator=g) * 0.3)
+            module.running_var.copy_(torch.rand(module.num_features, generator=g) + 0.5)
+            module.weight.data.copy_(torch.rand(module.num_features, generator=g) + 0.5)
+            module.bias.data.copy_(torch.randn(module.num_features, generator=g) * 0.1)
+
+
+def test_numpy_runtime_matches_torch(tmp_path):
+    torch.manual_seed(0)
+    model = tl.make_model(64, (3, 3, 3), dropout=0.25)
+    _random_batch_norm(model)
+    model.eval()
+    path = tl.export_lifter(model, str(tmp_path / "lifter.npz"))
+    runtime = learned.load_lifter(path)
+    x = np.random.default_rng(0).normal(size=(90, learned.IN_CHANNELS)).astype(np.float32)
+    with torch.no_grad():
+        expected = model(torch.from_numpy(x)[None])[0].numpy()
+    got = runtime.forward(x)
+    assert got.shape == (90 - 26, learned.OUT_CHANNELS) == expected.shape
+    assert np.abs(got - expected).max() <= 1e-4
+    assert runtime.meta["filter_widths"] == [3, 3, 3] and runtime.receptive_field == 27
+
+
+def test_pairs_are_body_units_and_root_relative_truth(mocap):
+    rng = np.random.default_rng(0)
+    x, y, torso = tl.make_pair(mocap.sequences[0], rng, 30, 8, 60.0, 0.0)
+    assert x.shape == (30, learned.IN_CHANNELS) and y.shape == (8, 25, 3)
+    assert np.allclose(y[:, 8], 0.0)
+    assert np.median(np.linalg.norm(y[:, 1], axis=-1)) == pytest.approx(1.0)
+    assert 0.4 < torso < 0.6  # metres: the synthetic dancer's torso is 0.5 m
+    # a level orthographic camera sees the avatar frame's X and Z, mirrored or not
+    seq = mocap.sequences[1].astype(np.float64)
+    for mirror in (False, True):
+        view = views.View("orthographic", Camera(yaw=0.3, elevation=0.0, distance=10.0, target=(0.0, 0.0, 1.0)), mirror)
+        image, avatar = views.render(seq, view)
+        assert np.allclose(image, avatar[..., [0, 2]])
+    plain, _ = views.render(seq, views.View("orthographic", view.camera, False))
+    assert np.allclose(image[:, 5], plain[:, 2] * [-1, 1])  # mirrored: the left shoulder is the right one flipped
+
+
+def test_training_lowers_the_loss_and_is_reproducible(mocap):
+    config = dict(TINY, steps_per_epoch=20, epochs=1)
+    a = tl.LifterTrainer(mocap, config)
+    x, y = a.sampler.batch(np.random.default_rng(7), 8)
+    before = tl.lifter_loss(torch, a.model.eval()(torch.from_numpy(x)), torch.from_numpy(y), a.weights)[1]["mpjpe"]
+    a.train_epoch()
+    after = tl.lifter_loss(torch, a.model.eval()(torch.from_numpy(x)), torch.from_numpy(y), a.weights)[1]["mpjpe"]
+    assert after < 0.8 * before, (before, after)
+    b = tl.LifterTrainer(mocap, config)
+    b.train_epoch()
+    for (name, p), q in zip(a.model.state_dict().items(), b.model.state_dict().values()):
+        assert torch.equal(p, q), name
+    assert a.validate() > 0  # held-out MPJPE in mm on the val trial
+
+
+def test_resumed_training_continues_exactly(mocap, tmp_path):
+    straight = tl.LifterTrainer(mocap, TINY)
+    straight.train_epoch()
+    straight.train_epoch()
+    first = tl.LifterTrainer(mocap, TINY)
+    first.train_epoch()
+    path = str(tmp_path / "ckpt.pt")
+    torch.save(first.state(), path)
+    resumed = tl.LifterTrainer(mocap, TINY)
+    resumed.load_state(torch.load(path, weights_only=True))
+    resumed.train_epoch()
+    for (name, p), q in zip(straight.model.state_dict().items(), resumed.model.state_dict().values()):
+        assert torch.equal(p, q), name
+
+
+def test_command_is_registered_and_refuses_bad_settings(tmp_path, mocap, monkeypatch):
+    parser = argparse.ArgumentParser()
+    train_cli.add_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["train", "lifter", "--data", "x", "--out", str(tmp_path / "run"),
+                              "--filter-widths", "3,4"])
+    assert args.run is tl.run
+    with pytest.raises(DanceError, match="odd"):
+        tl.run(args)
+    monkeypatch.setattr(tl, "load_mocap", lambda *a, **k: mocap)
+    run_dir = str(tmp_path / "run2")
+
+    def command(*extra, channels="16"):
+        return parser.parse_args(["train", "lifter", "--data", "fixture", "--out", run_dir, "--channels", channels,
+                                  "--filter-widths", "3,3", "--batch", "2", "--frames", "4", "--steps-per-epoch", "2",
+                                  "--epochs", "1", *extra])
+
+    assert tl.run(command()) == 0
+    assert os.path.isfile(os.path.join(run_dir, "lifter.npz")) and os.path.isfile(os.path.join(run_dir, "log.jsonl"))
+    assert learned.load_lifter(os.path.join(run_dir, "lifter.npz")).meta["epoch"] == 1
+    with pytest.raises(DanceError, match="already holds a run"):
+        tl.run(command())
+    with pytest.raises(DanceError, match="different settings.*channels"):
+        tl.run(command("--resume", channels="8"))
