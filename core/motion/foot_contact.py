@@ -4,8 +4,11 @@ hold it still there, and re-solve the knee so the leg still reaches it.
 Contact (the same ground line as core.metrics.feet): the ground is a running low
 percentile of the lower foot's height (y up); a foot is in contact while its heel and big
 toe is within CONTACT_HEIGHT of the ground (flat, or on the toes) and it moves slower than CONTACT_SPEED
-(a fast sweep low over the floor is a step, not a plant). Contacts shorter than
-MIN_CONTACT_FRAMES are dropped, gaps of up to GAP_FRAMES are closed.
+(a fast sweep low over the floor is a step, not a plant), or whenever it is flat on the floor
+(heel and toe both down: a foot cannot slide like that). Contacts shorter than
+MIN_CONTACT_FRAMES are dropped, gaps of up to GAP_FRAMES are closed, and a contact takes in
+the frames around it while the foot stays on the floor (a foot that touches down still
+sliding is planted from its first frame down).
 
 Lock: during a contact every foot joint (ankle, heel, toes) stays at its mean position
 over the contact (a plant drifting more than MAX_DRIFT is cut in two, with a step
@@ -19,11 +22,12 @@ import numpy as np
 
 from ..skeleton import JOINT_INDEX, MID_HIP, NECK
 
-CONTACT_HEIGHT = 0.06  # torso lengths above the ground line (the skating metric uses 0.05)
+CONTACT_HEIGHT = 0.1  # torso lengths above the ground line (the skating metric counts 0.05 above its own ground line)
 CONTACT_SPEED = 0.06  # torso lengths per frame at 24 fps, scaled with the frame rate
 MIN_CONTACT_FRAMES = 3  # at 24 fps
 GAP_FRAMES = 2
 BLEND_FRAMES = 4
+REACH = 0.98  # of thigh + shin: a lock further from the hip than this is out of reach
 MAX_DRIFT = 0.4  # torso lengths: a "plant" that slides further becomes two plants with a step between
 GROUND_WINDOW_SECONDS = 2.0
 GROUND_PERCENTILE = 5.0
@@ -71,17 +75,23 @@ def contact_frames(poses, fps, height=CONTACT_HEIGHT, speed=CONTACT_SPEED):
     gap = max(1, int(round(GAP_FRAMES * fps / REFERENCE_FPS)))
     out = {}
     for side, points in soles.items():
-        near = np.any(poses[:, points, 1] - ground[:, None] <= height * scale, axis=1)  # flat, or on the toes
+        above = poses[:, points, 1] - ground[:, None]
+        near = np.any(above <= height * scale, axis=1)  # flat, or on the toes
+        flat = np.all(above <= height * scale, axis=1)
         x = poses[:, points, 0].mean(axis=1)
         step = np.zeros(t)
         if t > 1:
             step[1:] = np.abs(np.diff(x))
             step[0] = step[1]
         slow = step <= speed * scale / per_frame
-        contact = near & slow
+        contact = (near & slow) | flat  # a foot flat on the floor is planted, however fast it slides
         for a, b in _runs(~contact):  # close short gaps inside a plant
             if a > 0 and b < t and b - a <= gap:
                 contact[a:b] = True
+        for a, b in _runs(contact):
+            if b - a < min_frames:
+                contact[a:b] = False
+        _grow_while_near(contact, near)
         _split_drifting_plants(contact, x, MAX_DRIFT * scale, 2 * max(1, int(round(BLEND_FRAMES * fps / REFERENCE_FPS))))
         for a, b in _runs(contact):
             if b - a < min_frames:
@@ -103,6 +113,45 @@ def _split_drifting_plants(contact, x, max_drift, step_frames):
                 i = start
                 continue
             i += 1
+
+
+def _split_unreachable_plants(contact, hip, ankle, reach, step_frames, min_frames, rounds=8):
+    """In place: where the hip moves so far that the leg cannot reach the plant's lock (the
+    ankle's mean position over the plant), the plant ends and the foot steps
+    (`step_frames` unplanted) to a new one. Returns whether anything changed."""
+    changed = False
+    for _ in range(rounds):
+        again = False
+        for a, b in _runs(contact):
+            lock = ankle[a:b].mean(axis=0)
+            out_of_reach = np.nonzero(np.linalg.norm(hip[a:b] - lock, axis=-1) > reach[a:b])[0]
+            if not len(out_of_reach):
+                continue
+            cut = a + int(out_of_reach[0])
+            if cut - a < min_frames:  # unreachable from the start: no plant here
+                contact[a:min(b, a + max(min_frames, 1))] = False
+            else:
+                contact[cut:min(b, cut + step_frames)] = False
+            again = changed = True
+        for a, b in _runs(contact):
+            if b - a < min_frames:
+                contact[a:b] = False
+        if not again:
+            break
+    return changed
+
+
+def _grow_while_near(contact, near):
+    """In place: a plant also takes the frames next to it while the foot stays down, so a
+    foot that touches down still sliding is planted from its first frame on the floor
+    (it eases into place in the air before, over the blend frames)."""
+    for a, b in _runs(contact):
+        while a > 0 and near[a - 1] and not contact[a - 1]:
+            a -= 1
+            contact[a] = True
+        while b < len(contact) and near[b] and not contact[b]:
+            contact[b] = True
+            b += 1
 
 
 def _smoothstep(x):
@@ -157,6 +206,11 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES):
         moving = [ankle] + [_idx(n) for n in foot_names]
         thigh = np.linalg.norm(out[:, knee] - out[:, hip], axis=-1)
         shin = np.linalg.norm(out[:, ankle] - out[:, knee], axis=-1)
+        if _split_unreachable_plants(contacts[side], out[:, hip], out[:, ankle], REACH * (thigh + shin),
+                                     2 * blend, max(2, int(round(MIN_CONTACT_FRAMES * fps / REFERENCE_FPS)))):
+            weight, owner, runs = lock_weights(contacts[side], blend)
+            if not runs:
+                continue
         anchors = np.stack([out[a:b, moving].mean(axis=0) for a, b in runs])  # (runs, joints, 2)
         frames = np.nonzero(weight > 0)[0]
         w = weight[frames][:, None, None]

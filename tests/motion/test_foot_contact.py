@@ -35,7 +35,7 @@ def test_a_sliding_planted_foot_stays_put_and_the_knee_follows():
     poses = sliding_left_foot()
     before = foot_skating_2d(poses, FPS)["ratio"]
     out, contacts = lock_feet(poses, FPS)
-    assert contacts["left"].mean() > 0.5  # cut into plants with steps between: it drifts 2.9 torso lengths
+    assert contacts["left"].mean() > 0.4  # cut into plants with steps between: it drifts 2.9 torso lengths
     inside = np.nonzero(contacts["left"])[0]
     steps = np.abs(np.diff(out[inside][:, LEFT_FOOT, 0], axis=0))
     contiguous = np.diff(inside) == 1
