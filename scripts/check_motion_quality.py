@@ -5,7 +5,8 @@ against the CMU trials the GAN trainer holds out (core.metrics.quality):
         [--data ../shared/data/cmu] [--no-stgcn] [--json OUT.json]
 
 Each generator dances `--seeds` seeds x every style x `--seconds` s to a synthetic 120 BPM
-song (the same song for all, through core.motion.generate like `python -m core generate`);
+song (the same song for all, through core.motion.generate like `python -m core generate`,
+beat sync included unless `--beat-sync off`);
 its 64-frame windows (stride 32) are compared with the frontal 2D windows of the held-out
 trials; the classifiers and the kinetic-FID floor use the training trials. Prints one
 markdown table per generator."""
@@ -32,14 +33,25 @@ from core.music.timeline import single_style  # noqa: E402
 FPS = 24.0
 
 
-def generated_windows(weights, style_names, seeds, seconds, foot_lock=True):
+def song_beats(seconds):
+    """The beats of the synthetic 120 BPM song, as `python -m core generate` would track them."""
+    from core.cli.bench import synth_song
+    from core.music.beats import track
+
+    rate = 16000
+    return track(synth_song(seconds, rate, seed=0), rate)
+
+
+def generated_windows(weights, style_names, seeds, seconds, foot_lock=True, beat_sync=True):
     runtime = GeneratorRuntime.load(weights)
+    beats = song_beats(seconds) if beat_sync else None
     out_w, out_s = [], []
     for name in runtime.style_names:
         if name not in style_names:
             continue
         for seed in range(seeds):
-            dance = generate_dance(runtime, seconds, seed, single_style(seconds, name), fps=FPS, foot_lock=foot_lock)
+            dance = generate_dance(runtime, seconds, seed, single_style(seconds, name), fps=FPS, foot_lock=foot_lock,
+                                   beats=beats, beat_sync=beat_sync)
             w = cut_windows(dance.poses.astype(np.float64), 64, 32)
             out_w.append(w)
             out_s.append(np.full(len(w), style_names.index(name)))
@@ -54,11 +66,15 @@ def main(argv=None):
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--no-stgcn", action="store_true", help="skip the ST-GCN classifier (needs torch)")
     ap.add_argument("--no-foot-lock", action="store_true", help="generate without the 2D foot-contact step")
+    ap.add_argument("--beat-sync", choices=("on", "off"), default="on",
+                    help="time-warp the dances onto the song's beats, as `python -m core generate` does (default on)")
     ap.add_argument("--seed", type=int, default=0, help="seed of subsampling and classifier training")
     ap.add_argument("--reference", choices=["val", "train", "both"], default="both",
                     help="real trials the motion statistics compare with: the held-out ones (val), the training "
                          "ones, or a table for each (default)")
     ap.add_argument("--json", default=None, help="also write the reports here")
+    ap.add_argument("--sheet", default=None, help="also write a skeleton contact sheet PNG (real training-trial and "
+                    "generated windows per style) of the first --weights")
     args = ap.parse_args(argv)
     try:
         import torch
@@ -75,7 +91,12 @@ def main(argv=None):
           f"({', '.join(sorted(held_out))})", file=sys.stderr)
     reports = {}
     for weights in args.weights:
-        gen = generated_windows(weights, names, args.seeds, args.seconds, foot_lock=not args.no_foot_lock)
+        gen = generated_windows(weights, names, args.seeds, args.seconds, foot_lock=not args.no_foot_lock,
+                                beat_sync=args.beat_sync == "on")
+        if args.sheet and weights == args.weights[0]:
+            from core.metrics.report import plot_contact_sheet
+
+            plot_contact_sheet(train, gen, names, args.sheet, frames=8, seed=args.seed)
         say = lambda text: print(text, file=sys.stderr)  # noqa: E731
         recalls = quality.classifier_recalls(train, val, gen, names, FPS, args.seed, not args.no_stgcn, progress=say)
         for reference in (["val", "train"] if args.reference == "both" else [args.reference]):
