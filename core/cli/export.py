@@ -1,34 +1,59 @@
-"""`python -m core export RUN_DIR/checkpoint --out assets/weights/generator.npz`"""
+"""`python -m core export RUN_DIR/checkpoint [MORE_CHECKPOINTS ...] --out assets/weights/generator.npz
+[--recalibrate]`"""
 
 from ..errors import DanceError
 
 
 def add_parser(sub):
     p = sub.add_parser("export", help="export a trained generator checkpoint to .npz (numpy runtime)")
-    p.add_argument("checkpoint", help="run folder, RUN/checkpoint or RUN/checkpoint.pt")
+    p.add_argument("checkpoint", nargs="+",
+                   help="run folder, RUN/checkpoint or RUN/checkpoint.pt; several (e.g. RUN/epochs/ep50.pt ... "
+                        "ep59.pt) export the average of their generators' weights, with batch-norm statistics "
+                        "measured afresh on it (core/train/average.py)")
     p.add_argument("--out", required=True, help="output .npz")
+    p.add_argument("--recalibrate", action="store_true",
+                   help="measure the batch-norm statistics afresh (dropout off) also for a single checkpoint")
+    p.add_argument("--seed", type=int, default=0, help="seed of the recalibration noise")
     p.set_defaults(run=run)
 
 
 def run(args):
     from ..motion.models import Generator, architecture_of, filter_taps_of
+    from ..train.average import average_states, recalibrate_generator
     from ..train.export import export_generator, filter_description
     from ..train.gan import load_checkpoint
 
     if not args.out.endswith(".npz"):
         raise DanceError(f"--out must end in .npz: {args.out}")
-    state = load_checkpoint(args.checkpoint)
+    states = [load_checkpoint(path) for path in args.checkpoint]
+    state = states[-1]
     config = state["config"]
+    for path, other in zip(args.checkpoint, states):
+        if other["style_names"] != state["style_names"] or architecture_of(other["G"]) != architecture_of(state["G"]) \
+                or other["config"].get("width") != config.get("width"):
+            raise DanceError(f"{path} holds a different generator than {args.checkpoint[-1]} (styles, width or "
+                             "architecture): average checkpoints of one run only")
     taps = filter_taps_of(state["G"])
     generator = Generator(len(state["style_names"]), width=config["width"], version=architecture_of(state["G"]),
                           filter_taps=taps)
-    generator.load_state_dict(state["G"])
+    try:
+        generator.load_state_dict(average_states([s["G"] for s in states]) if len(states) > 1 else state["G"])
+    except ValueError as exc:
+        raise DanceError(f"cannot average these checkpoints: {exc}") from None
+    if len(states) > 1 or args.recalibrate:
+        recalibrate_generator(generator, seed=args.seed)
     generator.eval()
-    extra = {"trained": True, "epochs": int(state["epoch"]), "training": {k: config[k] for k in
+    epochs = sorted(int(s["epoch"]) for s in states)
+    extra = {"trained": True, "epochs": epochs[-1], "training": {k: config[k] for k in
              ("seed", "batch_size", "windows_per_epoch", "stride") if k in config}}
+    if len(states) > 1:
+        extra["averaged_epochs"] = epochs
+    if len(states) > 1 or args.recalibrate:
+        extra["batch_norm"] = "recalibrated (dropout off)"
     if taps is not None:
         extra["output_filter"] = filter_description(taps, config["fps"], config.get("output_filter_share"))
     export_generator(generator, args.out, state["style_names"], fps=config["fps"],
                      normalisation={"method": config["normalisation"]}, extra=extra)
-    print(f"wrote {args.out} ({', '.join(state['style_names'])}, epoch {state['epoch']})")
+    what = f"epoch {epochs[0]}" if len(epochs) == 1 else f"average of epochs {', '.join(map(str, epochs))}"
+    print(f"wrote {args.out} ({', '.join(state['style_names'])}, {what})")
     return 0

@@ -59,7 +59,7 @@ import numpy as np
 from ..atomic import write_atomically
 from ..errors import DanceError
 from ..motion.latent import sample_gp_noise
-from ..skeleton import LIMBS
+from ..skeleton import LIMBS, MID_HIP
 from .style_judge import JUDGE_FILTERS, JUDGE_MODES
 
 L1_WEIGHT = 100.0
@@ -68,7 +68,7 @@ CANDIDATES = 8  # noise samples searched per real clip by the "nearest" L1 term
 # also the trainer's defaults for these settings
 SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "judge_mode": "frozen",
                                 "jerk_weight": 0.0, "spectrum_weight": 0.0, "output_filter_share": 0.0,
-                                "motion_weight": 0.0}
+                                "motion_weight": 0.0, "context_steps": 0}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -128,6 +128,11 @@ def add_train_parser(sub):
     p.add_argument("--motion-weight", type=float, default=0.0,
                    help="weight of an extra generator loss: mean |log| ratio of the generated clips' per-joint "
                         "speed and motion amplitude to the style's real ones (batch means per style); 0 = off")
+    p.add_argument("--context-steps", type=int, default=0,
+                   help="generate this many extra latent steps (16 frames each) before and after every training "
+                        "clip and score only the middle 64 frames, so training sees motion away from the clip's "
+                        "edges, as a song's is (edge frames of a 64-frame clip moved 2-3.5x faster than its "
+                        "middle); 0 = none")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--cache", default=None, help="folder for the prepared-windows cache (default RUN/cache)")
@@ -450,7 +455,7 @@ class GanTrainer:
         b = real.shape[0]
         real = torch.from_numpy(real).to(self.device)
         frame_styles = torch.from_numpy(real_styles).to(self.device)[:, None].expand(b, real.shape[1])
-        step_styles = frame_styles[:, :: real.shape[1] // noise.shape[2]]
+        step_styles = frame_styles[:, :1].expand(b, noise.shape[2])  # one style per clip
         noise = torch.from_numpy(noise).to(self.device)
         matched = noise.shape[0] > b  # per-clip candidates: keep the one closest to its real clip
         if matched:
@@ -458,7 +463,7 @@ class GanTrainer:
         real_target = torch.from_numpy(rng.uniform(0.7, 1.2, b).astype(np.float32)).to(self.device)
         fake_target = torch.from_numpy(rng.uniform(0.0, 0.3, b).astype(np.float32)).to(self.device)
 
-        fake = self.G_train(noise, step_styles)
+        fake = self.middle(self.G_train(noise, step_styles))
         self.d_opt.zero_grad(set_to_none=True)
         d_loss = bce(self.D_train(real, frame_styles), real_target) + bce(
             self.D_train(fake.detach(), frame_styles), fake_target)
@@ -497,6 +502,15 @@ class GanTrainer:
                              "lower the learning rate or check the data")
         return losses
 
+    def middle(self, clips):
+        """--context-steps: the middle frames of longer generated clips, shifted so the first
+        frame's mid-hip is the origin (as in every real window). Identity without context."""
+        ctx = self.config["context_steps"] * 16
+        if not ctx:
+            return clips
+        clips = clips[:, ctx:clips.shape[1] - ctx]
+        return clips - clips[:, :1, MID_HIP:MID_HIP + 1]
+
     @contextlib.contextmanager
     def search_mode(self):
         """Generator forward passes that neither train nor perturb it: dropout off,
@@ -527,7 +541,7 @@ class GanTrainer:
         b = real.shape[0]
         k = noise.shape[0] // b
         with self.search_mode():
-            cand = self.G(noise, step_styles.repeat_interleave(k, dim=0)).view(b, k, *real.shape[1:])
+            cand = self.middle(self.G(noise, step_styles.repeat_interleave(k, dim=0))).view(b, k, *real.shape[1:])
             pick = (cand - real[:, None]).abs().sum(dim=-1).mean(dim=(2, 3)).argmin(dim=1)  # (B,)
         return noise.view(b, k, *noise.shape[1:])[torch.arange(b, device=noise.device), pick]
 
@@ -557,7 +571,7 @@ class GanTrainer:
             start = (s * self.world + self.rank) * cfg["batch_size"]
             batch = idx[start:start + cfg["batch_size"]]
             real = self.windows[batch] + limb_noise(step_rng, len(batch), frames)
-            noise = sample_gp_noise(frames // 16, self.G.noise_channels, rng=step_rng,
+            noise = sample_gp_noise(frames // 16 + 2 * cfg["context_steps"], self.G.noise_channels, rng=step_rng,
                                     batch=len(batch) * max(1, candidates))
             yield real, self.styles[batch], noise, step_rng
         return steps
@@ -601,9 +615,10 @@ class GanTrainer:
                 if not len(real):
                     continue
                 count = min(32, len(real))
-                noise = sample_gp_noise(real.shape[1] // 16, self.G.noise_channels, rng=rng, batch=count)
+                noise = sample_gp_noise(real.shape[1] // 16 + 2 * self.config["context_steps"], self.G.noise_channels,
+                                        rng=rng, batch=count)
                 st = torch.full((count, noise.shape[2]), s, dtype=torch.long, device=self.device)
-                fake = self.G(torch.from_numpy(noise).to(self.device), st).cpu().numpy()
+                fake = self.middle(self.G(torch.from_numpy(noise).to(self.device), st)).cpu().numpy()
                 pick = real[rng.integers(len(real), size=count)]
                 report[name] = {
                     "l1": float(np.abs(fake - pick).sum(-1).mean()),
@@ -685,6 +700,8 @@ def run(args):
     if not 0.0 <= args.output_filter_share < 1.0:
         raise DanceError(f"--output-filter must be 0 (none) or a share of real velocity power below 1, e.g. 0.99; "
                          f"got {args.output_filter_share}")
+    if args.context_steps < 0:
+        raise DanceError(f"--context-steps must be 0 or more, got {args.context_steps}")
     if args.candidates < 1:
         raise DanceError(f"--candidates must be 1 or more, got {args.candidates}")
     dist = _distributed()
@@ -706,7 +723,7 @@ def run(args):
         "style_weight": args.style_weight, "judge_filter": args.judge_filter, "judge_mode": args.judge_mode,
         "jerk_weight": args.jerk_weight,
         "spectrum_weight": args.spectrum_weight, "output_filter_share": args.output_filter_share,
-        "motion_weight": args.motion_weight,
+        "motion_weight": args.motion_weight, "context_steps": args.context_steps,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

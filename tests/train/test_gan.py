@@ -297,6 +297,22 @@ def test_output_filter_is_the_generators_last_layer_and_removes_its_shake():
     assert high_band_share(filtered) < 0.2 * high_band_share(plain)
 
 
+def test_context_steps_score_the_middle_of_longer_clips():
+    torch.set_num_threads(1)
+    windows, styles = tiny_data()
+    trainer = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, context_steps=1, candidates=2))
+    real, clip_styles, noise, rng = next(trainer.epoch_batches(0))
+    assert noise.shape[-1] == 4 + 2  # a latent step of context on each side
+    with trainer.search_mode():
+        full = trainer.G(torch.from_numpy(noise[:4]), torch.zeros(4, 6, dtype=torch.long))
+        middle = trainer.middle(full)
+    assert full.shape[1] == 96 and middle.shape[1] == 64
+    assert torch.allclose(middle[:, 0, 8], torch.zeros(4, 2), atol=1e-6)  # origin at the first mid-hip, like real
+    assert torch.allclose(middle[:, 1:] - middle[:, :1], full[:, 17:80] - full[:, 16:17], atol=1e-5)
+    losses = trainer.train_epoch()
+    assert np.isfinite(list(losses.values())).all()
+
+
 def test_default_training_has_no_filter_and_no_motion_term():
     windows, styles = tiny_data()
     trainer = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
