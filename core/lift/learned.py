@@ -19,7 +19,7 @@ import os
 import numpy as np
 
 from ..errors import DanceError
-from ..skeleton import MID_HIP, MIRROR, NECK, NUM_JOINTS
+from ..skeleton import MID_HIP, NECK, NUM_JOINTS
 from ..weights import check_shapes, load_weights
 
 KIND = "lifter"
@@ -113,10 +113,9 @@ class LearnedLifter:
             dilation *= width
         return _conv(h, w["shrink.w"], w["shrink.b"])
 
-    def predict(self, poses, fps=None, mirror_average=False):
+    def predict(self, poses, fps=None):
         """(N, 25, 2) body-unit poses at `fps` (default the model's) -> (N, 25, 3)
-        root-relative joints in the avatar frame, 3D torso lengths. `mirror_average`
-        also lifts the mirror image and averages it back in (twice the time)."""
+        root-relative joints in the avatar frame, 3D torso lengths."""
         poses = np.asarray(poses, dtype=np.float64)
         n = len(poses)
         fps = self.fps if fps is None else float(fps)
@@ -124,20 +123,13 @@ class LearnedLifter:
         if resampled:
             model_frames = max(1, int(round((n - 1) * self.fps / fps)) + 1)
             poses = _interpolate(poses, (np.arange(model_frames) / self.fps) * fps)
-        joints = self._lift(poses)
-        if mirror_average:
-            flipped = self._lift(poses[:, list(MIRROR)] * np.array([-1.0, 1.0]))
-            joints = 0.5 * (joints + flipped[:, list(MIRROR)] * np.array([-1.0, 1.0, 1.0]))
-        if resampled:
-            joints = _interpolate(joints, np.arange(n) / fps * self.fps)
-        return joints
-
-
-    def _lift(self, poses):
         x = network_input(poses)
         half = (self.receptive_field - 1) // 2
         padded = np.concatenate([np.repeat(x[:1], half, 0), x, np.repeat(x[-1:], half, 0)])
-        return network_output(self.forward(padded))
+        joints = network_output(self.forward(padded))
+        if resampled:
+            joints = _interpolate(joints, np.arange(n) / fps * self.fps)
+        return joints
 
 
 def _interpolate(x, positions):

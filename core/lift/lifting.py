@@ -4,13 +4,20 @@ Canonical 3D frame ("avatar frame"): the avatar stands at the origin facing -Y, 
 so its left side is +X. The camera of the 2D poses looks from -Y toward +Y, which makes
 the viewer's right (+x in body units) the avatar's left (+X) and image up (+y) +Z.
 
-Per bone the image-plane components come from the 2D pose, normalised by the bone's
-length in the 2D data; the missing depth component has magnitude sqrt(1 - r^2) and a
-sign chosen per limb group by a Viterbi pass over time (body priors as unary costs,
-change of the 3D direction between frames as transition cost, so a sign can switch
-only where the bone passes through the image plane). Joints are then rebuilt from the
-mid-hip with the target skeleton's bone lengths, put on the floor, and planted feet
-are locked with two-bone IK.
+Two ways to get each bone's 3D direction (LiftOptions.method):
+- "learned" (the default): the temporal network of core.lift.learned, trained on CMU
+  motion capture seen by virtual cameras (assets/models/lifter.md), predicts the
+  root-relative 3D joints; each bone keeps the 2D pose's image-plane part and takes its
+  depth from the prediction (its length from neither).
+- "heuristic" (the fallback, no weights needed): per bone the image-plane components
+  come from the 2D pose, normalised by the bone's length in the 2D data; the missing
+  depth component has magnitude sqrt(1 - r^2) and a sign chosen per limb group by a
+  Viterbi pass over time (body priors as unary costs, change of the 3D direction between
+  frames as transition cost, so a sign can switch only where the bone passes through the
+  image plane).
+Either way the joints are then rebuilt from the mid-hip with the target skeleton's bone
+lengths (constant over time), put on the floor, carried in depth while a foot is planted,
+and planted feet are locked with two-bone IK.
 """
 
 from dataclasses import dataclass
@@ -18,8 +25,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DanceError
+from ..paths import DEFAULT_LIFTER
 from ..skeleton import EDGES, MID_HIP, MIRROR, NUM_JOINTS
 from ..skeleton import JOINT_INDEX as J
+from .learned import load_lifter
+
+METHODS = ("learned", "heuristic")
 
 NUM_BONES = len(EDGES)
 BONE_OF = {}  # (a, b) in either order -> edge index
@@ -93,9 +104,12 @@ def torso_length(joints):
 
 @dataclass
 class LiftOptions:
-    smoothness: float = 1.0  # weight of the direction change between frames
-    prior: float = 1.0  # weight of the body priors (per second of motion)
-    length_percentile: float = 95.0  # of projected lengths, estimates a bone's true 2D length
+    method: str = "learned"  # or "heuristic" (see the module docstring)
+    weights: str = None  # the learned lifter's .npz; None: the shipped assets/weights/lifter.npz
+    network_plane: bool = False  # learned: take the bones' image-plane part from the network, not the 2D
+    smoothness: float = 1.0  # heuristic: weight of the direction change between frames
+    prior: float = 1.0  # heuristic: weight of the body priors (per second of motion)
+    length_percentile: float = 95.0  # heuristic: of projected lengths, estimates a bone's true 2D length
     contact_height: float = 0.10  # torso lengths above the floor
     contact_speed: float = 0.8  # torso lengths per second
     # Off by default: the lowest foot is on the floor in every frame. Generated 2D
@@ -104,9 +118,16 @@ class LiftOptions:
     jump_threshold: float = 0.15  # torso lengths above the running floor line = airborne
     max_jump: float = 0.8  # torso lengths: the highest a jump may lift the feet
     max_air_time: float = 0.8  # seconds: longer "flights" are noise and stay grounded
-    direction_smoothing: float = 0.08  # seconds (Gaussian sigma) on the 3D bone directions
+    # seconds (Gaussian sigma) on the 3D bone directions; None: the method's own
+    # (DIRECTION_SMOOTHING: the heuristic's depth from foreshortening is noisy)
+    direction_smoothing: float = None
     lock_feet: bool = True
     lock_blend_frames: int = 4
+    # Depth is invisible in the 2D root: while a foot is planted the body travels toward or
+    # away from the camera so that foot stays put (the IK lock then corrects less), and the
+    # travel leaks back to the start with this time constant, so a long song stays in place.
+    travel_depth: bool = True
+    depth_leak_s: float = 4.0
 
 
 @dataclass
@@ -496,6 +517,25 @@ def two_bone_ik(root, mid, end, target, len_a, len_b):
     return new_mid, new_end
 
 
+def travel_in_depth(joints, contacts, fps, leak_s):
+    """Move every frame along Y (depth) by the opposite of the planted ankles' mean depth
+    step, integrated with a leak of time constant `leak_s` seconds."""
+    n = len(joints)
+    if n < 2:
+        return joints
+    ankles = joints[:, [FOOT_JOINTS["left"][0], FOOT_JOINTS["right"][0]], 1]
+    planted = contacts[1:] & contacts[:-1]
+    count = planted.sum(axis=1)
+    step = -(np.diff(ankles, axis=0) * planted).sum(axis=1) / np.maximum(count, 1)
+    keep = 1.0 - 1.0 / max(leak_s * fps, 1.0)
+    travel = np.zeros(n)
+    for t in range(1, n):
+        travel[t] = keep * travel[t - 1] + step[t - 1]
+    out = joints.copy()
+    out[..., 1] += travel[:, None]
+    return out
+
+
 def lock_feet(joints, contacts, target_lengths, options):
     """Keep each planted foot where its contact began (horizontal) and on the floor,
     easing the correction out over a few frames after the contact ends; the leg is
@@ -527,13 +567,58 @@ def lock_feet(joints, contacts, target_lengths, options):
     return out
 
 
+DIRECTION_SMOOTHING = {"heuristic": 0.08, "learned": 0.04}
+
+
+def _smoothing(options):
+    if options.direction_smoothing is None:
+        return DIRECTION_SMOOTHING[options.method]
+    return options.direction_smoothing
+
+
+def heuristic_directions(poses, fps, options, data_lengths=None):
+    """Unit bone directions (N, 24, 3) of the heuristic lifter, its depth signs (N, 24)
+    and the size of one body unit in torso lengths."""
+    shape_poses, data_lengths = normalise_scale(poses, fps, options.length_percentile, data_lengths)
+    dirs, _ = _candidates(shape_poses, data_lengths)
+    signs, _ = choose_depth_signs(dirs, data_lengths, fps, options, facing_cues(shape_poses, data_lengths))
+    u = signed_directions(dirs, signs, fps, _smoothing(options))
+    return u, signs, 1.0 / data_lengths[_bone("Neck", "MidHip")]
+
+
+def learned_directions(poses, fps, options):
+    """Unit bone directions (N, 24, 3) from the learned lifter, their depth signs (N, 24)
+    and the size of one body unit in torso lengths (the least-squares scale between the
+    prediction's image-plane part and the 2D poses). With options.network_plane off (the
+    default) each bone's image-plane part is the 2D pose's own, in that scale, and only
+    its depth comes from the network: the avatar then does exactly what the 2D shows
+    (measured on held-out mocap, assets/models/lifter.md: MPJPE 53.0 vs 60.0 mm, PA-MPJPE
+    38.8 vs 46.2 mm)."""
+    lifter = load_lifter(options.weights or DEFAULT_LIFTER)
+    pred = lifter.predict(poses, fps)  # root-relative, 3D torso lengths
+    image = poses - poses[:, MID_HIP:MID_HIP + 1]
+    plane = pred[..., [0, 2]]
+    body_units_per_torso = max(float((image * plane).sum() / max((plane * plane).sum(), 1e-12)), 1e-6)
+    u = pred[:, TO] - pred[:, FROM]
+    if not options.network_plane:
+        seen = (poses[:, TO] - poses[:, FROM]) / body_units_per_torso
+        u = np.stack([seen[..., 0], u[..., 1], seen[..., 1]], axis=-1)
+    u = u / np.maximum(np.linalg.norm(u, axis=-1, keepdims=True), 1e-9)
+    u = gaussian_smooth(u, _smoothing(options) * fps)
+    u /= np.maximum(np.linalg.norm(u, axis=-1, keepdims=True), 1e-9)
+    signs = np.where(u[..., 1] < 0, -1.0, 1.0)
+    return u, signs, 1.0 / body_units_per_torso
+
+
 def lift(poses, target_lengths, fps, options=None, data_lengths=None):
     """Lift (N, 25, 2) body-unit poses to (N, 25, 3) joints in the avatar frame.
 
     target_lengths: (24,) bone lengths of the target skeleton (its units, e.g. metres),
     in EDGES order. data_lengths: (24,) true bone lengths in the 2D data's units, if
-    known; estimated from the poses otherwise."""
+    known (the heuristic method only; estimated from the poses otherwise)."""
     options = options or LiftOptions()
+    if options.method not in METHODS:
+        raise DanceError(f"unknown lifting method '{options.method}': use one of {', '.join(METHODS)}")
     poses = np.asarray(poses, dtype=np.float64)
     if poses.ndim != 3 or poses.shape[1:] != (NUM_JOINTS, 2) or len(poses) == 0:
         raise DanceError(f"poses must have shape (frames, 25, 2), got {poses.shape}")
@@ -542,22 +627,25 @@ def lift(poses, target_lengths, fps, options=None, data_lengths=None):
     target_lengths = np.asarray(target_lengths, dtype=np.float64)
     if target_lengths.shape != (NUM_BONES,) or not (target_lengths > 0).all():
         raise DanceError("target skeleton bone lengths must be 24 positive numbers")
-    if data_lengths is not None:
-        data_lengths = np.asarray(data_lengths, dtype=np.float64)
-    shape_poses, data_lengths = normalise_scale(poses, fps, options.length_percentile, data_lengths)
+    if not (np.isfinite(fps) and fps > 0):
+        raise DanceError(f"fps must be a positive number, got {fps}")
+    if options.method == "learned":
+        u, signs, torso_per_unit = learned_directions(poses, fps, options)
+    else:
+        if data_lengths is not None:
+            data_lengths = np.asarray(data_lengths, dtype=np.float64)
+        u, signs, torso_per_unit = heuristic_directions(poses, fps, options, data_lengths)
     torso_t = target_lengths[_bone("Neck", "MidHip")]
-    scale = torso_t / data_lengths[_bone("Neck", "MidHip")]
-
-    dirs, _ = _candidates(shape_poses, data_lengths)
-    signs, _ = choose_depth_signs(dirs, data_lengths, fps, options, facing_cues(shape_poses, data_lengths))
+    scale = torso_t * torso_per_unit  # target units per body unit
     root = np.zeros((len(poses), 3))
     root[:, 0] = poses[:, MID_HIP, 0] * scale
     root[:, 2] = poses[:, MID_HIP, 1] * scale
-    u = signed_directions(dirs, signs, fps, options.direction_smoothing)
     joints = build_joints(u, target_lengths, root)
     joints = place_on_floor(joints, fps, torso_t, options)
     contacts = detect_contacts(joints, fps, torso_t, options)
     if options.lock_feet:
+        if options.travel_depth:
+            joints = travel_in_depth(joints, contacts, fps, options.depth_leak_s)
         joints = lock_feet(joints, contacts, target_lengths, options)
     return Lifted(joints=joints, contacts=contacts, signs=signs)
 

@@ -38,6 +38,7 @@ VAL_WINDOWS = 192
 SETTINGS = ("seed", "channels", "filter_widths", "dropout", "batch", "frames", "steps_per_epoch", "lr",
             "final_lr", "epochs", "bone_weight", "symmetry_weight", "velocity_weight", "max_yaw", "noise",
             "data", "fps")
+RESUME_MAY_CHANGE = ("epochs",)  # a longer run: the learning rate then decays over the new count
 
 
 def _mirrored_bones():
@@ -76,7 +77,9 @@ def add_train_parser(sub):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
-    p.add_argument("--resume", action="store_true", help="continue from RUN/checkpoint.pt")
+    p.add_argument("--resume", action="store_true",
+                   help="continue from RUN/checkpoint.pt (with the same settings; --epochs may grow, the learning "
+                        "rate then decays over the new count)")
     p.set_defaults(run=run)
     return p
 
@@ -366,10 +369,13 @@ def run(args):
         if not os.path.isfile(ckpt_path):
             raise DanceError(f"--resume: {args.out} holds no {CHECKPOINT} to continue")
         state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
-        changed = sorted(k for k in SETTINGS if state["config"].get(k) != config.get(k))
+        changed = sorted(k for k in SETTINGS if k not in RESUME_MAY_CHANGE and state["config"].get(k) != config.get(k))
         if changed:
             raise DanceError(f"--resume with different settings than the run in {args.out}: {', '.join(changed)}")
         trainer.load_state(state)
+        if state["config"]["epochs"] != config["epochs"]:
+            log(f"resuming at epoch {trainer.epoch} with --epochs {config['epochs']} (was {state['config']['epochs']}): "
+                f"learning rate {trainer.lr_at(trainer.epoch):.2e} decaying to {config['final_lr']:.0e}")
     with open(os.path.join(args.out, "config.json"), "w") as f:
         json.dump(config, f, indent=2)
     train_idx, val_idx = mocap.split("train"), mocap.split("val")

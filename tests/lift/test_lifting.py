@@ -1,56 +1,16 @@
-"""Lifting 2D body-unit poses to 3D on synthetic skeletons with known 3D truth."""
+"""The heuristic lifter (LiftOptions(method="heuristic"), the fallback) and the steps both
+methods share, on synthetic skeletons with known 3D truth. The learned lifter, the default,
+is tested in test_learned.py."""
 
 import numpy as np
 import pytest
+from lift.dances import FPS, synthetic_dance
 
 from core.errors import DanceError
 from core.lift import lifting
-from core.lift.lifting import DEFAULT_REST_JOINTS, ORDER, J, LiftOptions, bone_lengths, lift, project
+from core.lift.lifting import DEFAULT_REST_JOINTS, J, LiftOptions, bone_lengths, lift, project
 
-FPS = 30.0
-
-
-def _rot(axis, angle):
-    c, s = np.cos(angle), np.sin(angle)
-    out = np.repeat(np.eye(3)[None], len(angle), axis=0)
-    i, j = [(1, 2), (0, 2), (0, 1)][axis]
-    sign = -1.0 if axis == 1 else 1.0  # R_y has the sine signs swapped
-    out[:, i, i], out[:, i, j], out[:, j, i], out[:, j, j] = c, -s * sign, s * sign, c
-    return out
-
-
-def _wave(rng, n, amp, lo=0.2, hi=1.2):
-    t = np.arange(n) / FPS
-    f, ph = rng.uniform(lo, hi, 2), rng.uniform(0, 2 * np.pi, 2)
-    return amp * (0.6 * np.sin(2 * np.pi * f[0] * t + ph[0]) + 0.4 * np.sin(2 * np.pi * f[1] * t + ph[1]))
-
-
-def synthetic_dance(n=300, seed=0, yaw_amp=0.6):
-    """Forward kinematics of DEFAULT_REST_JOINTS with natural joint ranges: knees bend
-    forward, elbows flex, the body turns and leans. Returns (N, 25, 3) metres."""
-    rng = np.random.default_rng(seed)
-    local = {e: np.repeat(np.eye(3)[None], n, axis=0) for e, _, _ in ORDER}
-    bone = lambda a, b: lifting.BONE_OF[(J[a], J[b])]
-    for side, out in (("L", -1.0), ("R", 1.0)):
-        knee = np.abs(_wave(rng, n, 1.0)) + 0.1
-        local[bone(f"{side}Hip", f"{side}Knee")] = _rot(0, -(knee * 0.6 + _wave(rng, n, 0.2)))
-        local[bone(f"{side}Knee", f"{side}Ankle")] = _rot(0, knee)
-        elbow = np.abs(_wave(rng, n, 1.4)) + 0.2
-        arm = _rot(1, out * (0.3 + np.abs(_wave(rng, n, 0.8)))) @ _rot(0, -np.abs(_wave(rng, n, 1.0)))
-        local[bone(f"{side}Shoulder", f"{side}Elbow")] = arm
-        local[bone(f"{side}Elbow", f"{side}Wrist")] = _rot(0, -elbow)
-    local[bone("MidHip", "Neck")] = _rot(0, 0.15 + _wave(rng, n, 0.1))
-    yaw = _rot(2, _wave(rng, n, yaw_amp, 0.05, 0.2))
-    glob, joints = {}, np.zeros((n, 25, 3))
-    parent_edge = {b: e for e, a, b in ORDER}
-    joints[:, 8] = DEFAULT_REST_JOINTS[8] + np.stack([_wave(rng, n, 0.1), np.zeros(n), np.zeros(n)], -1)
-    for e, a, b in ORDER:
-        parent = glob[parent_edge[a]] if a in parent_edge else yaw
-        glob[e] = parent @ local[e]
-        rest = DEFAULT_REST_JOINTS[b] - DEFAULT_REST_JOINTS[a]
-        joints[:, b] = joints[:, a] + (glob[e] @ rest)
-    joints[..., 2] -= joints[:, list(lifting.FOOT_JOINTS["left"] + lifting.FOOT_JOINTS["right"]), 2].min(1)[:, None]
-    return joints
+HEURISTIC = "heuristic"
 
 
 def _aligned_mpjpe(pred, truth):
@@ -72,7 +32,7 @@ def dance():
     truth = synthetic_dance(n=450, seed=3)
     poses = project(truth)
     lengths = bone_lengths(DEFAULT_REST_JOINTS)
-    lifted = lift(poses, lengths, FPS, LiftOptions(lock_feet=False))
+    lifted = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC, lock_feet=False))
     return truth, poses, lengths, lifted
 
 
@@ -108,7 +68,7 @@ def test_viewer_right_is_the_avatars_left():
     truth = synthetic_dance(n=60, seed=1, yaw_amp=0.0)
     poses = project(truth)
     assert (poses[:, J["LShoulder"], 0] > poses[:, J["RShoulder"], 0]).all()  # facing the viewer
-    lifted = lift(poses, bone_lengths(DEFAULT_REST_JOINTS), FPS)
+    lifted = lift(poses, bone_lengths(DEFAULT_REST_JOINTS), FPS, LiftOptions(method=HEURISTIC))
     neck_x = lifted.joints[:, J["Neck"], 0]
     assert (lifted.joints[:, J["LShoulder"], 0] > neck_x).all()  # the avatar's left is +X
     assert (lifted.joints[:, J["RShoulder"], 0] < neck_x).all()
@@ -125,12 +85,12 @@ def test_feet_on_floor_and_jumps_keep_their_height():
     truth[..., 2] += jump[:, None]
     poses = project(truth)
     lengths = bone_lengths(DEFAULT_REST_JOINTS)
-    lifted = lift(poses, lengths, FPS, LiftOptions(keep_jumps=True))
+    lifted = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC, keep_jumps=True))
     low = lifted.foot_height
     assert np.abs(low[:90]).max() < 0.02 and np.abs(low[140:]).max() < 0.02
     assert low[109] > 0.15  # the jump's apex is in the air
     assert low.min() > -0.02
-    grounded = lift(poses, lengths, FPS).foot_height  # default: always on the floor
+    grounded = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC)).foot_height  # default: always on the floor
     assert np.abs(grounded).max() < 0.02
 
 
@@ -144,8 +104,8 @@ def test_foot_locking_stops_planted_feet_sliding():
     rng = np.random.default_rng(0)
     poses[:, legs] += rng.normal(0, 0.01, (300, len(legs), 2))
     lengths = bone_lengths(DEFAULT_REST_JOINTS)
-    free = lift(poses, lengths, FPS, LiftOptions(lock_feet=False))
-    locked = lift(poses, lengths, FPS)
+    free = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC, lock_feet=False))
+    locked = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC))
     assert locked.contacts.mean() > 0.8
     before = lifting.foot_skating(free.joints, locked.contacts, FPS)
     after = lifting.foot_skating(locked.joints, locked.contacts, FPS)
@@ -156,7 +116,8 @@ def test_foot_locking_stops_planted_feet_sliding():
 def test_lifting_is_deterministic_and_finite():
     poses = project(synthetic_dance(n=90, seed=2))
     lengths = bone_lengths(DEFAULT_REST_JOINTS)
-    a, b = lift(poses, lengths, FPS), lift(poses, lengths, FPS)
+    options = LiftOptions(method=HEURISTIC)
+    a, b = lift(poses, lengths, FPS, options), lift(poses, lengths, FPS, options)
     assert np.array_equal(a.joints, b.joints)
     assert np.isfinite(a.joints).all()
 
@@ -171,3 +132,23 @@ def test_bad_input_gives_clear_errors():
         lift(bad, lengths, FPS)
     with pytest.raises(DanceError, match="bone lengths"):
         lift(project(synthetic_dance(n=20)), lengths[:5], FPS)
+    with pytest.raises(DanceError, match="lifting method 'guess'"):
+        lift(project(synthetic_dance(n=20)), lengths, FPS, LiftOptions(method="guess"))
+    with pytest.raises(DanceError, match="fps"):
+        lift(project(synthetic_dance(n=20)), lengths, 0.0)
+
+
+def test_planted_feet_carry_the_body_in_depth_and_the_travel_leaks_away():
+    n = 48
+    joints = np.repeat(DEFAULT_REST_JOINTS[None], n, axis=0)
+    joints[:, :, 1] += 0.01 * np.arange(n)[:, None]  # everything slides away from the camera
+    contacts = np.zeros((n, 2), dtype=bool)
+    contacts[:24, 0] = True  # the left foot is planted for the first second
+    out = lifting.travel_in_depth(joints, contacts, 24.0, leak_s=1e6)
+    ankle = J["LAnkle"]
+    assert np.allclose(out[:24, ankle, 1], out[0, ankle, 1])  # planted: the body moves, the foot does not
+    assert np.allclose(np.diff(out[24:, ankle, 1]), 0.01)  # free again: the slide shows
+    leaky = lifting.travel_in_depth(joints, contacts, 24.0, leak_s=0.5)
+    travel = leaky[:, 8, 1] - joints[:, 8, 1]
+    assert abs(travel[-1]) < 0.2 * abs(travel[23])  # half a second later most of it has leaked back
+    assert np.array_equal(lifting.travel_in_depth(joints, np.zeros((n, 2), bool), 24.0, 4.0), joints)

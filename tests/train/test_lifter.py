@@ -114,10 +114,10 @@ def test_command_is_registered_and_refuses_bad_settings(tmp_path, mocap, monkeyp
     monkeypatch.setattr(tl, "load_mocap", lambda *a, **k: mocap)
     run_dir = str(tmp_path / "run2")
 
-    def command(*extra, channels="16"):
+    def command(*extra, channels="16", epochs="1"):
         return parser.parse_args(["train", "lifter", "--data", "fixture", "--out", run_dir, "--channels", channels,
                                   "--filter-widths", "3,3", "--batch", "2", "--frames", "4", "--steps-per-epoch", "2",
-                                  "--epochs", "1", *extra])
+                                  "--epochs", epochs, *extra])
 
     assert tl.run(command()) == 0
     assert os.path.isfile(os.path.join(run_dir, "lifter.npz")) and os.path.isfile(os.path.join(run_dir, "log.jsonl"))
@@ -126,3 +126,5 @@ def test_command_is_registered_and_refuses_bad_settings(tmp_path, mocap, monkeyp
         tl.run(command())
     with pytest.raises(DanceError, match="different settings.*channels"):
         tl.run(command("--resume", channels="8"))
+    assert tl.run(command("--resume", epochs="2")) == 0  # a longer run continues
+    assert learned.load_lifter(os.path.join(run_dir, "lifter.npz")).meta["epoch"] == 2
