@@ -98,6 +98,11 @@ def _run(args, timeout=240):
 
 @pytest.fixture(scope="module")
 def weights(tmp_path_factory):
+    """The shipped generator: an untrained one makes poses no dancer takes (lifted, it lies on the
+    floor in some frames), which says nothing about framing a dance."""
+    shipped = os.path.join(REPO, "assets", "weights", "generator.npz")
+    if os.path.isfile(shipped):
+        return shipped
     path = str(tmp_path_factory.mktemp("weights") / "generator.npz")
     code = ("import sys; from core.train.export import random_generator_weights; "
             "random_generator_weights(sys.argv[1], seed=0, width=0.5)")
@@ -136,7 +141,7 @@ def test_avatar_moves_and_stays_inside_the_frame(rendered):
     n = int(SECONDS * FPS)
     assert info["pngs"] == [[f"frame_{FIRST + i:04d}.png", *SIZE] for i in range(n)]
     assert np.mean(np.array(info["changes"]) > 1e-4) > 0.5  # most frames differ from the one before
-    assert min(info["avatar_px"]) > 30  # the dancer is in view on every frame, not a speck
+    assert min(info["avatar_px"]) > 30, info["avatar_px"]  # the dancer is in view on every frame, not a speck
     assert max(info["avatar_on_border"]) == 0  # ... and never touches the image border
 
 
