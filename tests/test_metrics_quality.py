@@ -4,7 +4,7 @@ check, and the per-style bounds, on constructed dances whose answers are known."
 import numpy as np
 import pytest
 
-from core.metrics.copying import copy_check, nearest_distances
+from core.metrics.copying import copy_check, nearest_distances, replica_share
 from core.metrics.independent import LinearStyleClassifier, mirror_windows, orientation_histograms, recall_per_style
 from core.metrics.quality import motion_quality, passes, style_row
 
@@ -64,6 +64,9 @@ def test_copy_check_catches_a_generator_that_replays_its_training_clips():
     unseen = copy_check(fresh, held_out, train)  # new dances of the same styles: as far as held-out real ones
     assert unseen["generated_median"] == pytest.approx(unseen["heldout_median"], rel=0.2)
     assert unseen["generated_median"] > 100 * copy_check(copies, held_out, train)["generated_median"]
+    trials = np.arange(len(train)) // 6  # windows of a "trial" share a group
+    assert replica_share(copies, train, trials)["share"] == 1.0
+    assert replica_share(fresh, train, trials)["share"] < 0.2
 
 
 def test_a_dance_at_half_speed_fails_speed_and_real_motion_passes_its_own_bounds():

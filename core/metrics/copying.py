@@ -45,3 +45,22 @@ def copy_check(generated, heldout, training):
     summary["passes"] = bool(summary["generated_median"] >= summary["heldout_median"]
                              and summary["generated_p5"] >= summary["heldout_p5"])
     return summary
+
+
+def replica_share(generated, training, training_groups, percentile=1.0):
+    """Memorisation, measured against how alike two different real performances ever are:
+    the threshold is the `percentile`-th percentile of each training window's distance to
+    its nearest window from another trial (group); returns the share of generated windows
+    closer than that to some training window (real windows: about percentile / 100 by
+    construction) and the threshold."""
+    training = np.asarray(training)
+    groups = np.asarray(training_groups).astype(str)
+    across = np.empty(len(training))
+    for g in np.unique(groups):
+        mine = groups == g
+        if mine.all():
+            return {"share": None, "threshold": None}
+        across[mine] = nearest_distances(training[mine], training[~mine])
+    threshold = float(np.percentile(across, percentile))
+    share = float(np.mean(nearest_distances(generated, training) < threshold))
+    return {"share": share, "threshold": threshold, "percentile": percentile}

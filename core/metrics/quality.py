@@ -8,11 +8,13 @@ style recognised >= 0.8 (pop: at least its real ceiling), no copying. The floor 
 kinetic FID of the training trials' windows against the held-out ones (real vs real,
 different trials). The two classifiers: the evaluation's ST-GCN (core.metrics
 stgcn_features) and a linear model on limb-orientation histograms
-(core.metrics.independent), both trained on the training trials only."""
+(core.metrics.independent), both trained on the training trials only. Beside the copy
+check, "replicas": the share of generated windows closer to a training window than the
+closest 1% of pairs of windows from two different real trials are (memorisation)."""
 
 import numpy as np
 
-from .copying import copy_check
+from .copying import copy_check, replica_share
 from .feet import foot_skating_2d
 from .independent import LinearStyleClassifier, mirror_windows, recall_per_style
 from .kinetic import kinetic_features, kinetic_fid
@@ -120,6 +122,9 @@ def motion_quality(train, val, gen, style_names, fps, seed=0, stgcn=True, refere
             continue
         row = style_row(t, v, g, fps, seed) if reference == "val" else style_row(v, t, g, fps, seed)
         row["copy_check"] = copy_check(g, v, np.concatenate([t, mirror_windows(t)]))
+        if train.get("groups") is not None:
+            groups = np.asarray(train["groups"])[np.asarray(train["styles"]) == s]
+            row["copy_check"]["replicas"] = replica_share(g, t, groups)
         row["passes"] = passes(row, recalls, name)
         row["passes"]["copy_check"] = row["copy_check"]["passes"]
         report["styles"][name] = row
@@ -129,8 +134,8 @@ def motion_quality(train, val, gen, style_names, fps, seed=0, stgcn=True, refere
 def format_report(report):
     """A markdown table, one row per style."""
     lines = ["| style | kinetic FID / floor | speed / real | jerk / real | foot skating gen / real (bound) |"
-             " recognised (linear, ST-GCN; real ceiling) | copy check NN median gen / held-out | passes |",
-             "|---|---|---|---|---|---|---|---|"]
+             " recognised (linear, ST-GCN; real ceiling) | copy check NN median gen / held-out | replicas | passes |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for name, row in report["styles"].items():
         rec = []
         for clf in ("linear", "stgcn"):
@@ -138,10 +143,11 @@ def format_report(report):
                 r = report["classifiers"][clf]
                 rec.append(f"{r['generated'].get(name, float('nan')):.2f} ({r['real'].get(name, float('nan')):.2f})")
         cc = row["copy_check"]
+        replicas = cc.get("replicas", {}).get("share")
         failed = [k for k, ok in row["passes"].items() if not ok]
         lines.append(
             f"| {name} | {row['kinetic_fid']:.2f} / {row['kinetic_fid_floor']:.2f} = {row['kinetic_fid_over_floor']:.2f} "
             f"| {row['speed']:.2f} | {row['jerk']:.2f} | {row['skating_generated']:.3f} / {row['skating_real']:.3f} "
             f"({row['skating_bound']:.3f}) | {', '.join(rec)} | {cc['generated_median']:.3f} / {cc['heldout_median']:.3f} "
-            f"| {'all' if not failed else 'fails ' + ', '.join(failed)} |")
+            f"| {'-' if replicas is None else f'{replicas:.3f}'} | {'all' if not failed else 'fails ' + ', '.join(failed)} |")
     return "\n".join(lines)
