@@ -71,8 +71,10 @@ def _songs(music_dir, limit):
 
 def generate_dances(args, style_names, folder, progress=print):
     """Dances of the model in each style the real data has, --seeds seeds each, for each
-    song (or for --duration seconds of silence without --music), saved as npz."""
+    song (or for --duration seconds of silence without --music), saved as npz; synchronised
+    to each song's beats like `python -m core generate`."""
     from ..motion.generate import generate_dance
+    from ..music.beats import track
     from ..music.decode import decode_audio
     from ..music.timeline import single_style
     from .generate import load_generator
@@ -87,14 +89,16 @@ def generate_dances(args, style_names, folder, progress=print):
     paths = []
     for song in songs:
         if song is None:
-            name, duration = "no_music", args.duration
+            name, duration, beats = "no_music", args.duration, None
         else:
             name = os.path.splitext(os.path.basename(song))[0]
             samples, rate = decode_audio(song, 16000)
             duration = len(samples) / float(rate)
+            beats = track(samples, rate)  # on the beat, as `python -m core generate` dances by default
         for style in styles:
             for seed in range(args.seeds):
-                dance = generate_dance(runtime, duration, seed, single_style(duration, style), fps=args.fps)
+                dance = generate_dance(runtime, duration, seed, single_style(duration, style), fps=args.fps,
+                                       beats=beats)
                 path = os.path.join(folder, f"{name}__{style}_seed{seed}.npz")
                 dance.save(path)
                 paths.append(path)
