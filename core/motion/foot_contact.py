@@ -206,7 +206,10 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES):
         moving = [ankle] + [_idx(n) for n in foot_names]
         thigh = np.linalg.norm(out[:, knee] - out[:, hip], axis=-1)
         shin = np.linalg.norm(out[:, ankle] - out[:, knee], axis=-1)
-        if _split_unreachable_plants(contacts[side], out[:, hip], out[:, ankle], REACH * (thigh + shin),
+        # the leg's reach in the image: its least foreshortened length over the dance (a standing
+        # leg is straight, so a frame's own thigh + shin leaves no room at all)
+        leg = np.full(len(out), np.percentile(thigh + shin, 95))
+        if _split_unreachable_plants(contacts[side], out[:, hip], out[:, ankle], REACH * leg,
                                      2 * blend, max(2, int(round(MIN_CONTACT_FRAMES * fps / REFERENCE_FPS)))):
             weight, owner, runs = lock_weights(contacts[side], blend)
             if not runs:
@@ -218,7 +221,7 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES):
         # a lock the leg cannot reach from where the hip is now: the foot comes just close enough
         reach = out[frames, ankle] - out[frames, hip]
         dist = np.linalg.norm(reach, axis=-1)
-        longest = 0.999 * (thigh[frames] + shin[frames])
+        longest = 0.999 * np.maximum(leg[frames], thigh[frames] + shin[frames])
         pull = np.where(dist > longest, (dist - longest) / np.maximum(dist, 1e-9), 0.0)[:, None] * reach
         out[frames[:, None], moving] -= pull[:, None, :]
         out[frames, knee] = solve_knee(out[frames, hip], out[frames, knee], out[frames, ankle],

@@ -42,9 +42,15 @@ def test_a_sliding_planted_foot_stays_put_and_the_knee_follows():
     assert steps[contiguous].max() < 1e-3  # held still in every contact frame (skating counts 0.025)
     after = foot_skating_2d(out, FPS)["ratio"]
     assert before > 0.5 and after < 0.6 * before, (before, after)
-    for a, b in ((J["LHip"], J["LKnee"]), (J["LKnee"], J["LAnkle"])):  # bone lengths kept
-        np.testing.assert_allclose(np.linalg.norm(out[:, a] - out[:, b], axis=-1),
-                                   np.linalg.norm(poses[:, a] - poses[:, b], axis=-1), atol=1e-5)
+    length = lambda p, a, b: np.linalg.norm(p[:, J[a]] - p[:, J[b]], axis=-1)  # noqa: E731
+    np.testing.assert_allclose(length(out, "LHip", "LKnee"), length(poses, "LHip", "LKnee"), atol=1e-5)
+    # the shin keeps its length where the leg can bend; it straightens (as a less foreshortened
+    # leg would look) at most to the leg's longest image length over the dance
+    leg = np.percentile(length(poses, "LHip", "LKnee") + length(poses, "LKnee", "LAnkle"), 95)
+    shin = length(out, "LKnee", "LAnkle")
+    assert (shin >= length(poses, "LKnee", "LAnkle") - 1e-5).all()
+    own = length(poses, "LHip", "LKnee") + length(poses, "LKnee", "LAnkle")
+    assert (length(out, "LHip", "LKnee") + shin <= np.maximum(leg, own) + 1e-5).all()
     untouched = [j for j in range(25) if j not in LEFT_FOOT + RIGHT_FOOT + [J["LKnee"], J["RKnee"]]]
     assert np.array_equal(out[:, untouched], poses[:, untouched].astype(np.float32))
 
