@@ -9,7 +9,7 @@ def test_bench_prints_a_table_of_stages(capsys):
     assert main(["bench", "--seconds", "8"]) == 0
     out = capsys.readouterr().out
     assert "CPU cores" in out
-    for stage in ("decode", "beats", "generate", "smooth", "lift", "total"):
+    for stage in ("decode", "beats", "generate", "plant feet + beat sync", "lift", "total"):
         row = next(line for line in out.splitlines() if line.startswith(f"| {stage} |"))
         assert float(row.split("|")[2]) > 0
 

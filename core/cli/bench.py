@@ -91,8 +91,7 @@ def run(args):
     from ..lift import lifting
     from ..motion.generate import generate_dance
     from ..motion.runtime import GeneratorRuntime
-    from ..motion.smoothing import smooth_poses
-    from ..music import tempo
+    from ..music.beats import track as track_beats
     from ..music.decode import backend_name, decode_audio
     from ..music.timeline import single_style
     from ..paths import DEFAULT_CLASSIFIER, DEFAULT_GENERATOR
@@ -105,7 +104,7 @@ def run(args):
         soundfile.write(song, synth_song(args.seconds, 44100, args.seed), 44100)
         samples, rate = _timed(rows, "decode", lambda: decode_audio(song, 16000),
                                f"{backend_name()}, 44.1 kHz FLAC -> 16 kHz mono")
-        _timed(rows, "beats", lambda: tempo.estimate_beats(samples, rate), "onset envelope + beat tracker")
+        beats = _timed(rows, "beats", lambda: track_beats(samples, rate), "onset envelope + beat tracker")
         classifier = args.classifier or DEFAULT_CLASSIFIER
         if os.path.isfile(classifier):
             from ..music.style_timeline import timeline_for_audio
@@ -127,12 +126,16 @@ def run(args):
         style = runtime.style_names[0]
         if segments is None or any(s.style not in runtime.style_names for s in segments):
             segments = single_style(duration, style)
-        dance = _timed(rows, "generate", lambda: generate_dance(runtime, duration, args.seed, segments,
-                                                                 fps=args.fps, smooth=False),
-                       "GP noise + generator, no smoothing")
-        smoothed = _timed(rows, "smooth", lambda: smooth_poses(dance.poses, args.fps), "smoothing spline")
+        smoothing = "output filter" if runtime.filter_taps is not None else "smoothing spline"
+        _timed(rows, "generate", lambda: generate_dance(runtime, duration, args.seed, segments, fps=args.fps,
+                                                         foot_lock=False, beat_sync=False),
+               f"GP noise + generator + {smoothing}")
+        dance = _timed(rows, "plant feet + beat sync",
+                       lambda: generate_dance(runtime, duration, args.seed, segments, fps=args.fps, beats=beats),
+                       "the whole generate_dance again, minus the row above")
+        rows[-1] = (rows[-1][0], max(0.0, rows[-1][1] - rows[-2][1]), rows[-1][2])
         lengths = lifting.bone_lengths(lifting.DEFAULT_REST_JOINTS)
-        _timed(rows, "lift", lambda: lifting.lift(smoothed, lengths, args.fps), "2D -> 3D, feet locked")
+        _timed(rows, "lift", lambda: lifting.lift(dance.poses, lengths, args.fps), "2D -> 3D, feet locked")
         rows.extend(blender_rows(args.seconds, args.fps, weights))
     frames = len(dance.poses)
     print(f"bench: {args.seconds:g} s song, {frames} frames at {args.fps:g} fps, {os.cpu_count()} CPU cores, "
