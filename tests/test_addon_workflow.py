@@ -2,6 +2,7 @@
 artist edits, Generate following them, takes on the NLA, undo, and the preview after
 Generate. The demo song is ballet, then salsa from 12 s."""
 
+import math
 import os
 import sys
 from types import SimpleNamespace
@@ -179,7 +180,8 @@ def test_generate_turns_on_audio_sync_and_frames_the_dancer(env):
     bpy, _, _ = env
     scene = _scene(bpy, chorus=False)
     scene.sync_mode = "NONE"
-    view = next(a for a in _window(bpy).screen.areas if a.type == "VIEW_3D").spaces.active.region_3d
+    area = next(a for a in _window(bpy).screen.areas if a.type == "VIEW_3D")
+    view = area.spaces.active.region_3d
     view.view_location, view.view_distance = (30.0, 30.0, 30.0), 100.0
     bpy.ops.dance.add_avatar()
     rig = bpy.data.objects["Dancer"]
@@ -191,8 +193,14 @@ def test_generate_turns_on_audio_sync_and_frames_the_dancer(env):
         scene.frame_set(f)
         heads += [rig.matrix_world @ b.head for b in rig.pose.bones]
     heads = np.array([tuple(h) for h in heads])
+    # every joint at every sampled frame lies inside the view's narrower field of view
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    aspect = region.width / max(1, region.height)
+    half_angle = math.atan(0.5 * 72.0 / area.spaces.active.lens * min(aspect, 1.0 / aspect))
+    off_centre = np.linalg.norm(heads - np.array(view.view_location), axis=1)
+    assert off_centre.max() < view.view_distance * math.sin(half_angle)
     centre = 0.5 * (heads.min(axis=0) + heads.max(axis=0))
-    assert np.linalg.norm(np.array(view.view_location) - centre) < 0.2
+    assert np.linalg.norm(np.array(view.view_location) - centre) < 1.0  # on the dancer, not the old spot
     assert 1.0 < view.view_distance < 20.0
 
 
