@@ -20,3 +20,18 @@ def write_tone(path, seconds, rate=22050, freq=440.0, channels=1, fmt=None):
     data = np.stack([mono] * channels, axis=1) if channels > 1 else mono
     soundfile.write(str(path), data.astype(np.float32), rate, format=fmt)
     return str(path)
+
+
+def paper_layout_dataset(root, clips_per_style=3, frames=120, styles=("ballet", "michael", "salsa")):
+    """The original dataset's layout: <root>/<style>/<clip>/data/<frame>.npy, 15 fps, y down;
+    each style waves its right wrist at its own rate."""
+    rng = np.random.default_rng(0)
+    for s, style in enumerate(styles):
+        for c in range(clips_per_style):
+            folder = root / style / f"clip{c}" / "data"
+            folder.mkdir(parents=True)
+            phase = rng.uniform(0, 6)
+            for f in range(frames):
+                pose = np.stack([300.0 + 200.0 * STANDING[:, 0], 400.0 - 200.0 * STANDING[:, 2]], -1)  # pixels, y down
+                pose[4, 0] += 40.0 * np.sin(0.2 * (s + 1) * f + phase)
+                np.save(folder / f"{f:05d}.npy", pose.astype(np.float32))

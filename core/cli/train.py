@@ -1,4 +1,4 @@
-"""`python -m core train gan|classifier ...`. Each trainer module provides
+"""`python -m core train gan|classifier|lifter|equaliser ...`. Each trainer module provides
 `add_train_parser(subparsers)` and imports torch only inside its functions, so the
 command line starts fast for everyone else."""
 
@@ -9,6 +9,7 @@ TRAINERS = {
     "gan": "..train.gan",
     "classifier": "..train.classifier",
     "lifter": "..train.lifter",
+    "equaliser": "..train.equaliser",
 }
 
 

@@ -1,5 +1,5 @@
 """Planted feet in the 2D dance itself: find the frames where a foot is on the ground,
-hold it still there, and re-solve the knee so the leg still reaches it.
+hold it still there, and move the knee with it so the leg still reaches it.
 
 Contact (the same ground line as core.metrics.feet): the ground is a running low
 percentile of the lower foot's height (y up); a foot is in contact while its heel and big
@@ -14,9 +14,13 @@ Lock: during a contact every foot joint (ankle, heel, toes) stays at its mean po
 over the contact (a plant drifting more than MAX_DRIFT is cut in two, with a step
 between; a lock the leg cannot reach is pulled just within reach); over BLEND_FRAMES
 before and after, the foot eases from its generated
-path to the lock and back (smoothstep), so nothing jumps. The knee is then placed where a
-thigh and shin of the frame's own lengths meet between the unchanged hip and the locked
-ankle, on the side the generated knee bent to. numpy only (runs in Blender)."""
+path to the lock and back (smoothstep), so nothing jumps. The knee then moves with the
+hip-to-ankle line: the generated leg's triangle (hip, knee, ankle) is turned and scaled so
+its ankle lands on the lock, which keeps the knee's bend and changes thigh and shin by the
+same small factor (as a leg a little more or less foreshortened looks). Placing the knee
+where bones of fixed length meet instead bent frontal legs sideways and flipped the knee
+from side to side when the leg was near straight: knee accelerations 3 standard deviations
+above real salsa's. numpy only (runs in Blender)."""
 
 import numpy as np
 
@@ -27,6 +31,8 @@ CONTACT_SPEED = 0.06  # torso lengths per frame at 24 fps, scaled with the frame
 MIN_CONTACT_FRAMES = 3  # at 24 fps
 GAP_FRAMES = 2
 BLEND_FRAMES = 4
+STEP_CLEARANCE = 0.08  # torso lengths (the skating metric counts a foot within 0.05 of its ground as down)
+LAND_FRAMES = 2  # at 24 fps: the foot is already still sideways this long before a plant (and after)
 REACH = 0.98  # of thigh + shin: a lock further from the hip than this is out of reach
 MAX_DRIFT = 0.4  # torso lengths: a "plant" that slides further becomes two plants with a step between
 GROUND_WINDOW_SECONDS = 2.0
@@ -61,20 +67,27 @@ def _runs(mask):
     return list(zip(np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]))
 
 
+SOLES = {side: [_idx(f"{side[0].upper()}Heel"), _idx(f"{side[0].upper()}BigToe")] for side in LEGS}
+
+
+def ground_line(poses, fps):
+    """(ground height (T,), torso length): a running low percentile of the lower foot's
+    heel and big toe height, and the median neck to mid-hip length."""
+    scale = max(float(np.median(np.linalg.norm(poses[:, NECK] - poses[:, MID_HIP], axis=-1))), 1e-6)
+    lowest = np.minimum(*(poses[:, SOLES[side], 1].min(axis=1) for side in LEGS))
+    return running_percentile(lowest, max(3, int(round(GROUND_WINDOW_SECONDS * fps))), GROUND_PERCENTILE), scale
+
+
 def contact_frames(poses, fps, height=CONTACT_HEIGHT, speed=CONTACT_SPEED):
     """{'left': bool (T,), 'right': bool (T,)} foot contacts of (T, 25, 2) body-unit poses."""
     poses = np.asarray(poses, dtype=np.float64)
     t = len(poses)
-    scale = max(float(np.median(np.linalg.norm(poses[:, NECK] - poses[:, MID_HIP], axis=-1))), 1e-6)
+    ground, scale = ground_line(poses, fps)
     per_frame = REFERENCE_FPS / float(fps)
-    soles = {side: [_idx(f"{'L' if side == 'left' else 'R'}Heel"), _idx(f"{'L' if side == 'left' else 'R'}BigToe")]
-             for side in LEGS}
-    lowest = np.minimum(*(poses[:, soles[side], 1].min(axis=1) for side in LEGS))
-    ground = running_percentile(lowest, max(3, int(round(GROUND_WINDOW_SECONDS * fps))), GROUND_PERCENTILE)
     min_frames = max(2, int(round(MIN_CONTACT_FRAMES * fps / REFERENCE_FPS)))
     gap = max(1, int(round(GAP_FRAMES * fps / REFERENCE_FPS)))
     out = {}
-    for side, points in soles.items():
+    for side, points in SOLES.items():
         above = poses[:, points, 1] - ground[:, None]
         near = np.any(above <= height * scale, axis=1)  # flat, or on the toes
         flat = np.all(above <= height * scale, axis=1)
@@ -92,7 +105,8 @@ def contact_frames(poses, fps, height=CONTACT_HEIGHT, speed=CONTACT_SPEED):
             if b - a < min_frames:
                 contact[a:b] = False
         _grow_while_near(contact, near)
-        _split_drifting_plants(contact, x, MAX_DRIFT * scale, 2 * max(1, int(round(BLEND_FRAMES * fps / REFERENCE_FPS))))
+        step_frames = 2 * max(1, int(round(BLEND_FRAMES * fps / REFERENCE_FPS)))
+        _split_drifting_plants(contact, x, MAX_DRIFT * scale, step_frames)
         for a, b in _runs(contact):
             if b - a < min_frames:
                 contact[a:b] = False
@@ -159,43 +173,45 @@ def _smoothstep(x):
     return x * x * (3.0 - 2.0 * x)
 
 
-def lock_weights(contact, blend):
-    """Per frame, how much the foot follows its lock (1 in a contact, easing to 0 over
-    `blend` frames outside it), and the index of the contact run each frame follows."""
+def lock_weights(contact, blend, lead=0):
+    """Per frame, how much the foot follows its lock (1 in a contact and `lead` frames
+    either side of it, easing to 0 over the next `blend` frames), and the index of the
+    contact run each frame follows (the nearest; -1 for none)."""
     t = len(contact)
     weight = np.zeros(t)
+    nearest = np.full(t, np.inf)
     owner = np.full(t, -1)
     runs = _runs(contact)
     for k, (a, b) in enumerate(runs):
-        frames = np.arange(max(0, a - blend), min(t, b + blend))
+        frames = np.arange(max(0, a - blend - lead), min(t, b + blend + lead))
         dist = np.where(frames < a, a - frames, np.where(frames >= b, frames - b + 1, 0))
-        w = _smoothstep(1.0 - dist / float(blend + 1))
-        better = w > weight[frames]
+        w = _smoothstep(1.0 - np.maximum(dist - lead, 0) / float(blend + 1))
+        better = (w > weight[frames]) | ((w == weight[frames]) & (dist < nearest[frames]))
         weight[frames[better]] = w[better]
+        nearest[frames[better]] = dist[better]
         owner[frames[better]] = k
     return weight, owner, runs
 
 
-def solve_knee(hip, knee, ankle, thigh, shin):
-    """Knee positions (T, 2) for a two-bone leg from `hip` to `ankle` with bone lengths
-    `thigh`, `shin` (T,), bent to the side the given `knee` is on. Out of reach: the leg
-    straightens towards the ankle."""
-    d = ankle - hip
-    dist = np.linalg.norm(d, axis=-1)
-    unit = d / np.maximum(dist, 1e-9)[:, None]
-    normal = np.stack([-unit[:, 1], unit[:, 0]], axis=-1)
-    side = np.sign(np.einsum("ti,ti->t", knee - hip, normal))
-    side[side == 0] = 1.0
-    reach = np.clip(dist, np.abs(thigh - shin) + 1e-9, thigh + shin)
-    along = (thigh ** 2 - shin ** 2 + reach ** 2) / (2.0 * reach)
-    across = np.sqrt(np.maximum(thigh ** 2 - along ** 2, 0.0))
-    return hip + unit * along[:, None] + normal * (side * across)[:, None]
+def carry_knee(hip, knee, ankle_before, ankle_after):
+    """Knee positions (T, 2): the triangle (hip, knee, ankle_before) turned and scaled
+    about the hip so its ankle lands on `ankle_after` (a similarity, done with complex
+    numbers). A leg whose ankle sits on its hip keeps its knee where it was."""
+    def z(v):
+        return v[:, 0] + 1j * v[:, 1]
+
+    before, after = z(ankle_before - hip), z(ankle_after - hip)
+    safe = np.abs(before) > 1e-9
+    ratio = np.where(safe, after / np.where(safe, before, 1.0), 1.0)
+    moved = z(knee - hip) * ratio
+    return hip + np.stack([moved.real, moved.imag], axis=-1)
 
 
 def lock_feet(poses, fps, blend=BLEND_FRAMES):
-    """(T, 25, 2) body-unit poses with planted feet held still and the knees re-solved;
+    """(T, 25, 2) body-unit poses with planted feet held still and the knees carried along;
     returns (poses float32, contacts {'left', 'right': bool (T,)})."""
     out = np.asarray(poses, dtype=np.float64).copy()
+    ground, scale = ground_line(out, fps)
     contacts = contact_frames(out, fps)
     blend = max(1, int(round(blend * fps / REFERENCE_FPS)))
     for side, (hip_name, knee_name, ankle_name, foot_names) in LEGS.items():
@@ -214,16 +230,31 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES):
             weight, owner, runs = lock_weights(contacts[side], blend)
             if not runs:
                 continue
+        ankle_before = out[:, ankle].copy()
         anchors = np.stack([out[a:b, moving].mean(axis=0) for a, b in runs])  # (runs, joints, 2)
-        frames = np.nonzero(weight > 0)[0]
-        w = weight[frames][:, None, None]
-        out[frames[:, None], moving] = (1.0 - w) * out[frames[:, None], moving] + w * anchors[owner[frames]]
+        # the foot stops moving sideways LAND_FRAMES before it comes down and after it lifts
+        # off: easing both ways at once slid a low foot into its plant
+        lead = max(1, int(round(LAND_FRAMES * fps / REFERENCE_FPS)))
+        across, across_owner, _ = lock_weights(contacts[side], blend, lead)
+        frames = np.nonzero(across > 0)[0]
+        rows = frames[:, None]
+        for axis, (w, who) in enumerate(((across, across_owner), (weight, owner))):  # x early, y on time
+            w_f = w[frames][:, None]
+            who_f = np.where(who[frames] >= 0, who[frames], across_owner[frames])
+            out[rows, moving, axis] = (1.0 - w_f) * out[rows, moving, axis] + w_f * anchors[who_f][..., axis]
+        # a foot moving sideways in the ease does it in the air, at least STEP_CLEARANCE above
+        # the ground mid-ease: sliding low into a plant is what skating is
+        easing = (across > 0) & (across < 1)
+        if easing.any():
+            rows_e = np.nonzero(easing)[0]
+            clearance = STEP_CLEARANCE * scale * np.sin(np.pi * across[rows_e])
+            sole = out[rows_e][:, [_idx(n) for n in foot_names[:2]], 1].min(axis=1)
+            out[rows_e[:, None], moving, 1] += np.maximum(ground[rows_e] + clearance - sole, 0.0)[:, None]
         # a lock the leg cannot reach from where the hip is now: the foot comes just close enough
         reach = out[frames, ankle] - out[frames, hip]
         dist = np.linalg.norm(reach, axis=-1)
         longest = 0.999 * np.maximum(leg[frames], thigh[frames] + shin[frames])
         pull = np.where(dist > longest, (dist - longest) / np.maximum(dist, 1e-9), 0.0)[:, None] * reach
         out[frames[:, None], moving] -= pull[:, None, :]
-        out[frames, knee] = solve_knee(out[frames, hip], out[frames, knee], out[frames, ankle],
-                                       thigh[frames], shin[frames])
+        out[frames, knee] = carry_knee(out[frames, hip], out[frames, knee], ankle_before[frames], out[frames, ankle])
     return out.astype(np.float32), contacts

@@ -1,5 +1,6 @@
 """From a duration, a style timeline and a seed to a sequence of 2D poses:
-GP noise -> numpy generator -> body units -> smoothing -> the requested fps."""
+GP noise -> numpy generator -> output filter -> body units -> joint-angle equaliser ->
+planted feet -> beat sync or resampling to the requested fps."""
 
 import math
 from dataclasses import dataclass
@@ -10,6 +11,7 @@ from ..data import normalise
 from ..errors import DanceError
 from ..music.timeline import frame_styles, step_styles
 from .beat_sync import sync_poses
+from .equaliser import equalise as equalise_angles
 from .foot_contact import lock_feet
 from .latent import sample_gp_noise
 from .output_filter import apply_output_filter
@@ -85,12 +87,14 @@ def resample_frames(poses, fps_in, fps_out, num_frames):
     return poses[lo] * (1 - frac) + poses[hi] * frac
 
 
-def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foot_lock=True, beats=None, beat_sync=True):
+def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foot_lock=True, beats=None, beat_sync=True,
+                   equalise=True):
     """Generate a dance of `duration` seconds. `segments`: the style timeline (list of
     core.music.timeline.Segment). `foot_lock`: hold planted feet still in 2D
     (core.motion.foot_contact). `beats`: the music's beats (core.music.beats.SongBeats, or
     beat times in s); with `beat_sync` the motion is time-warped onto them
-    (core.motion.beat_sync). Same seed and inputs give the same poses, bit for bit."""
+    (core.motion.beat_sync). `equalise`: apply the weights' joint-angle band gains, when they
+    have them (core.motion.equaliser). Same seed and inputs give the same poses, bit for bit."""
     duration = float(duration)
     if not math.isfinite(duration) or duration < MIN_DURATION:
         raise DanceError(f"the music is {duration:.2f} s long; a dance needs at least {MIN_DURATION} s")
@@ -108,6 +112,8 @@ def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foo
     poses = to_body_units(raw[:model_frames + 1], runtime.meta.get("normalisation", {"method": "root_window"}))
     if smooth and runtime.filter_taps is None:
         poses = smooth_poses(poses, model_fps)
+    if equalise and runtime.equaliser_taps is not None:
+        poses = equalise_angles(poses, ids_model[:len(poses)], runtime.equaliser_taps)
     if foot_lock:
         poses, _ = lock_feet(poses, model_fps)
     n_out = max(1, int(round(duration * fps_out)))

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
+from support import STANDING
 
 from core.metrics.feet import foot_skating_2d
-from core.motion.foot_contact import contact_frames, lock_feet, solve_knee
+from core.motion.foot_contact import carry_knee, contact_frames, lock_feet
 from core.skeleton import JOINT_INDEX as J
-from support import STANDING
 
 FPS = 24.0
 LEFT_FOOT = [J["LAnkle"], J["LHeel"], J["LBigToe"], J["LSmallToe"]]
@@ -41,16 +41,18 @@ def test_a_sliding_planted_foot_stays_put_and_the_knee_follows():
     contiguous = np.diff(inside) == 1
     assert steps[contiguous].max() < 1e-3  # held still in every contact frame (skating counts 0.025)
     after = foot_skating_2d(out, FPS)["ratio"]
-    assert before > 0.5 and after < 0.6 * before, (before, after)
+    # the steps between the plants are taken in the air, not slid along the floor
+    assert before > 0.5 and after < 0.1 * before, (before, after)
     length = lambda p, a, b: np.linalg.norm(p[:, J[a]] - p[:, J[b]], axis=-1)  # noqa: E731
-    np.testing.assert_allclose(length(out, "LHip", "LKnee"), length(poses, "LHip", "LKnee"), atol=1e-5)
-    # the shin keeps its length where the leg can bend; it straightens (as a less foreshortened
-    # leg would look) at most to the leg's longest image length over the dance
-    leg = np.percentile(length(poses, "LHip", "LKnee") + length(poses, "LKnee", "LAnkle"), 95)
-    shin = length(out, "LKnee", "LAnkle")
-    assert (shin >= length(poses, "LKnee", "LAnkle") - 1e-5).all()
-    own = length(poses, "LHip", "LKnee") + length(poses, "LKnee", "LAnkle")
-    assert (length(out, "LHip", "LKnee") + shin <= np.maximum(leg, own) + 1e-5).all()
+    # the knee moves with the leg: thigh and shin change by one factor, the bend is kept
+    scale = length(out, "LHip", "LKnee") / length(poses, "LHip", "LKnee")
+    np.testing.assert_allclose(length(out, "LKnee", "LAnkle") / length(poses, "LKnee", "LAnkle"), scale, rtol=1e-4)
+    assert 0.8 < scale.min() and scale.max() < 1.25
+
+    def bend(p):
+        thigh, shin = p[:, J["LKnee"]] - p[:, J["LHip"]], p[:, J["LAnkle"]] - p[:, J["LKnee"]]
+        return np.arctan2(np.cross(thigh, shin), np.einsum("ti,ti->t", thigh, shin))
+    np.testing.assert_allclose(bend(out), bend(poses), atol=1e-4)
     untouched = [j for j in range(25) if j not in LEFT_FOOT + RIGHT_FOOT + [J["LKnee"], J["RKnee"]]]
     assert np.array_equal(out[:, untouched], poses[:, untouched].astype(np.float32))
 
@@ -60,7 +62,8 @@ def test_a_foot_in_the_air_is_not_locked():
     contacts = contact_frames(poses, FPS)
     assert not contacts["right"][42:54].any()  # lifted 0.6 torso lengths: a step, not a plant
     out, _ = lock_feet(poses, FPS)
-    np.testing.assert_allclose(out[42:54][:, RIGHT_FOOT], poses[42:54][:, RIGHT_FOOT], atol=1e-6)
+    # (sideways, a foot is held still from LAND_FRAMES before its plant: 44-52 is well in the air)
+    np.testing.assert_allclose(out[44:52][:, RIGHT_FOOT], poses[44:52][:, RIGHT_FOOT], atol=1e-6)
 
 
 def test_fast_sweep_low_over_the_floor_is_not_a_plant():
@@ -69,15 +72,17 @@ def test_fast_sweep_low_over_the_floor_is_not_a_plant():
     assert not contact_frames(poses, FPS)["left"].any()
 
 
-def test_knee_solution_keeps_lengths_and_bend_side():
-    hip = np.array([[0.0, 0.0], [0.0, 0.0]])
-    ankle = np.array([[0.0, -1.5], [0.0, -5.0]])  # the second is out of reach: a straight leg
-    knee_in = np.array([[0.3, -0.8], [-0.3, -0.8]])
-    knee = solve_knee(hip, knee_in, ankle, np.array([1.0, 1.0]), np.array([1.0, 1.0]))
-    assert np.linalg.norm(knee[0] - hip[0]) == pytest.approx(1.0)
-    assert np.linalg.norm(knee[0] - ankle[0]) == pytest.approx(1.0)
-    assert knee[0, 0] > 0  # bent to the side it was bent to
-    np.testing.assert_allclose(knee[1], [0.0, -1.0], atol=1e-6)
+def test_knee_turns_and_scales_with_the_hip_to_ankle_line():
+    hip = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]])
+    knee = np.array([[0.3, -0.8], [0.3, -0.8], [1.2, 1.0]])
+    before = np.array([[0.0, -1.6], [0.0, -1.6], [1.0, 1.0]])  # the last: ankle on the hip
+    after = np.array([[0.0, -1.6], [0.0, -0.8], [1.0, 0.5]])
+    out = carry_knee(hip, knee, before, after)
+    np.testing.assert_allclose(out[0], knee[0])  # a foot that did not move leaves the knee
+    np.testing.assert_allclose(out[1], [0.15, -0.4], atol=1e-9)  # half as far: half the leg, same bend
+    np.testing.assert_allclose(out[2], knee[2])
+    turned = carry_knee(hip[:1], knee[:1], before[:1], np.array([[1.6, 0.0]]))  # a quarter turn
+    np.testing.assert_allclose(turned[0], [0.8, 0.3], atol=1e-9)
 
 
 @pytest.mark.parametrize("frames", [1, 2, 5])

@@ -4,8 +4,13 @@ import torch
 
 from core.motion.generate import generate_dance
 from core.motion.models import Generator, OutputFilter, xavier_init
-from core.motion.output_filter import (amplitude_response, apply_output_filter, design_style_filters,
-                                       lowpass_taps, velocity_spectrum)
+from core.motion.output_filter import (
+    amplitude_response,
+    apply_output_filter,
+    design_style_filters,
+    lowpass_taps,
+    velocity_spectrum,
+)
 from core.motion.runtime import GeneratorRuntime
 from core.music.timeline import Segment
 from core.train.export import export_generator, filter_description

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 import torch
-from support import STANDING
+from support import paper_layout_dataset
 
 from core.train.gan import (
     GanTrainer,
@@ -158,22 +158,8 @@ def test_training_with_candidates_lowers_the_l1_term_and_resumes_identically(tmp
         assert torch.equal(a, b)
 
 
-def _paper_layout_dataset(root, clips_per_style=3, frames=120):
-    """The original dataset's layout: <root>/<style>/<clip>/data/<frame>.npy, 15 fps, y down."""
-    rng = np.random.default_rng(0)
-    for s, style in enumerate(["ballet", "michael", "salsa"]):
-        for c in range(clips_per_style):
-            folder = root / style / f"clip{c}" / "data"
-            folder.mkdir(parents=True)
-            phase = rng.uniform(0, 6)
-            for f in range(frames):
-                pose = np.stack([300.0 + 200.0 * STANDING[:, 0], 400.0 - 200.0 * STANDING[:, 2]], -1)  # pixels, y down
-                pose[4, 0] += 40.0 * np.sin(0.2 * (s + 1) * f + phase)  # each style waves its own way
-                np.save(folder / f"{f:05d}.npy", pose.astype(np.float32))
-
-
 def test_train_gan_command_keeps_epochs_logs_and_resumes(tmp_path):
-    _paper_layout_dataset(tmp_path / "data")
+    paper_layout_dataset(tmp_path / "data")
     out = tmp_path / "run"
     base = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path / "data"), "--out", str(out),
             "--batch-size", "4", "--windows-per-epoch", "8", "--width", "0.25", "--threads", "1",
@@ -222,7 +208,7 @@ def test_progress_in_a_log_file_is_one_line_a_minute_not_carriage_returns():
 
 
 def test_style_weight_with_one_style_is_one_clear_line(tmp_path):
-    _paper_layout_dataset(tmp_path / "data")
+    paper_layout_dataset(tmp_path / "data")
     cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path / "data"), "--styles", "salsa",
            "--out", str(tmp_path / "run"), "--epochs", "1", "--width", "0.25", "--threads", "1",
            "--style-weight", "2"]

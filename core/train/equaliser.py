@@ -1,0 +1,108 @@
+"""`python -m core train equaliser`: fit the joint-angle band gains (core.motion.equaliser)
+of an exported generator to real motion of each style, and write a copy of the weights
+that carries them. numpy only: a few minutes on one core, no GAN training.
+
+Per style: the frontal 2D windows of the GAN's training trials (the same split the GAN
+trained on, so the held-out trials stay unseen) against `--seeds` dances of `--seconds`
+s generated without the equaliser, planted feet or beat sync (what the equaliser acts on).
+`--iterations` refits on the equalised dances and multiplies the gains: the angle
+signals are not exactly linear in the joints' speed."""
+
+import json
+import math
+import os
+import time
+
+import numpy as np
+
+from ..errors import DanceError
+from ..metrics.normalise import windows as cut_windows
+from ..motion import equaliser
+from ..motion.generate import generate_dance
+from ..motion.runtime import GeneratorRuntime
+from ..music.timeline import single_style
+from ..weights import save_weights
+
+FIRST_SEED = 1000  # calibration dances use seeds the quality check (0-7) does not
+
+
+def add_train_parser(sub):
+    p = sub.add_parser("equaliser", help="fit a generator's joint-angle band gains to real motion (numpy, minutes)")
+    p.add_argument("--weights", required=True, help="exported generator .npz to calibrate")
+    p.add_argument("--data", required=True, help="the CMU motion-capture folder the generator was trained on")
+    p.add_argument("--out", required=True, help="where to write the calibrated generator .npz (not --weights)")
+    p.add_argument("--seeds", type=int, default=12, help="generated dances per style")
+    p.add_argument("--seconds", type=float, default=20.0, help="length of each generated dance")
+    p.add_argument("--iterations", type=int, default=2)
+    p.add_argument("--seed", type=int, default=0, help="the GAN's data split seed")
+    p.add_argument("--cache", default=None, help="folder for the prepared motion windows")
+    p.set_defaults(run=run)
+    return p
+
+
+def _generated_windows(runtime, style, seeds, seconds):
+    out = []
+    for k in range(seeds):
+        dance = generate_dance(runtime, seconds, FIRST_SEED + k, single_style(seconds, style), fps=runtime.fps,
+                               foot_lock=True, beat_sync=False)
+        out.append(cut_windows(dance.poses.astype(np.float64), equaliser.WINDOW, equaliser.WINDOW // 2))
+    return np.concatenate(out)
+
+
+def fit(runtime, real_windows, real_styles, seeds=12, seconds=20.0, iterations=2, log=print):
+    """(taps (S, K) float32, report dict) for `runtime` (its own equaliser, if any, is
+    ignored) from real frontal windows (M, 64, 25, 2) with style ids in runtime order."""
+    if iterations < 1 or seeds < 1 or not math.isfinite(seconds) or seconds < 2 * equaliser.WINDOW / runtime.fps:
+        raise DanceError("the equaliser needs --iterations and --seeds of at least 1 and --seconds of at least "
+                         f"{2 * equaliser.WINDOW / runtime.fps:.1f}")
+    styles = runtime.style_names
+    gains = [None] * len(styles)
+    taps = np.zeros((len(styles), 2 * equaliser.HALF_WIDTH + 1))
+    for s in range(len(styles)):
+        taps[s, equaliser.HALF_WIDTH] = 1.0
+    freqs = None
+    for iteration in range(iterations):
+        runtime.equaliser_taps = taps.astype(np.float32) if iteration else None
+        for s, style in enumerate(styles):
+            real = real_windows[real_styles == s]
+            if not len(real):
+                raise DanceError(f"no real windows of style '{style}' in the data: the equaliser needs each style")
+            freqs, step = equaliser.fit_gains(real, _generated_windows(runtime, style, seeds, seconds), runtime.fps)
+            gains[s] = step if gains[s] is None else equaliser.clip_gains(freqs, gains[s] * step)
+            taps[s] = equaliser.gain_taps(freqs, gains[s], runtime.fps)
+            bands = ", ".join(f"{lo:g}-{hi:g} Hz {np.mean(gains[s][(freqs >= lo) & (freqs < hi)]):.2f}"
+                              for lo, hi in ((0, 1), (1, 3), (3, 6), (6, 12.1)))
+            log(f"iteration {iteration + 1}: {style}: gains {bands}")
+    runtime.equaliser_taps = None
+    report = {"freqs": [round(float(f), 4) for f in freqs],
+              "gains": {style: [round(float(g), 4) for g in gains[s]] for s, style in enumerate(styles)},
+              "seeds": int(seeds), "seconds": float(seconds), "iterations": int(iterations),
+              "taps": int(taps.shape[1])}
+    return taps.astype(np.float32), report
+
+
+def run(args):
+    if os.path.abspath(args.out) == os.path.abspath(args.weights):
+        raise DanceError(f"--out {args.out} is the input weights file: write the calibrated copy elsewhere")
+    from ..data.dataset import build_motion_windows
+    from ..motion.runtime import KIND, SUPPORTED_VERSIONS
+    from ..weights import load_weights
+
+    start = time.time()
+    runtime = GeneratorRuntime.load(args.weights)
+    real = build_motion_windows(args.data, styles=runtime.style_names, fps=runtime.fps, split="train",
+                                seed=args.seed, stride=16, yaws=(0.0,), cache_dir=args.cache)
+    print(f"{len(real)} frontal training windows ({', '.join(real.style_names)})", flush=True)
+    order = [real.style_names.index(name) for name in runtime.style_names]
+    real_styles = np.array([order.index(s) for s in real.styles])
+    taps, report = fit(runtime, real.windows, real_styles, args.seeds, args.seconds, args.iterations,
+                       log=lambda line: print(line, flush=True))
+    arrays, meta = load_weights(args.weights, KIND, SUPPORTED_VERSIONS)
+    arrays["equaliser.taps"] = taps
+    meta = dict(meta, equaliser=dict(report, data=os.path.basename(os.path.normpath(args.data)),
+                                     split_seed=int(args.seed)))
+    save_weights(args.out, arrays, meta)
+    GeneratorRuntime.load(args.out)  # what we wrote loads
+    print(f"wrote {args.out} ({time.time() - start:.0f} s); gains in its metadata: "
+          f"{json.dumps({k: len(v) for k, v in report['gains'].items()})} bins per style", flush=True)
+    return 0

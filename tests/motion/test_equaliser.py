@@ -1,0 +1,91 @@
+"""The joint-angle band equaliser (core/motion/equaliser.py): exact angle round trip, bone
+lengths kept whatever the gains, the designed response, and gains fitted from spectra."""
+
+import numpy as np
+import pytest
+from support import STANDING
+
+from core.motion import equaliser as eq
+from core.motion.output_filter import amplitude_response
+from core.skeleton import EDGES
+from core.skeleton import JOINT_INDEX as J
+
+FPS = 24.0
+
+
+def swinging_dance(frames=240, arm_hz=1.5, amplitude=0.5, turn=False, seed=0):
+    """The standing skeleton (front view, body units) swinging its arms and bending a knee
+    at `arm_hz`, with a little high-frequency shake; `turn`: the shoulder line shrinks
+    through zero and flips, as when a dancer turns sideways."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(frames) / FPS
+    base = STANDING[:, [0, 2]] / 0.5
+    base = base - base[J["MidHip"]]
+    poses = np.repeat(base[None], frames, axis=0)
+    swing = amplitude * np.sin(2 * np.pi * arm_hz * t)
+    for shoulder, elbow, wrist in ((2, 3, 4), (5, 6, 7)):
+        for joint in (elbow, wrist):
+            rel = base[joint] - base[shoulder]
+            c, s = np.cos(swing), np.sin(swing)
+            poses[:, joint] = base[shoulder] + np.stack([c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]], axis=-1)
+    poses[:, J["LAnkle"], 0] += 0.2 * np.sin(2 * np.pi * arm_hz * t)
+    if turn:
+        width = np.cos(2 * np.pi * 0.25 * t)[:, None]  # the shoulders' image width goes through zero
+        for joint in (2, 3, 4, 5, 6, 7):
+            poses[:, joint, 0] = poses[:, 1, 0] + (poses[:, joint, 0] - poses[:, 1, 0]) * width[:, 0]
+    poses += 0.01 * rng.normal(size=poses.shape)
+    return poses
+
+
+def bone_lengths(poses):
+    return np.stack([np.linalg.norm(poses[:, c] - poses[:, p], axis=-1) for p, c in EDGES], axis=1)
+
+
+def test_joint_angles_round_trip_exactly():
+    poses = swinging_dance(turn=True)
+    back = eq.from_joint_angles(*eq.to_joint_angles(poses))
+    assert np.abs(back - poses).max() < 1e-9
+
+
+def test_identity_taps_change_nothing():
+    poses = swinging_dance()
+    taps = np.zeros((1, 2 * eq.HALF_WIDTH + 1))
+    taps[0, eq.HALF_WIDTH] = 1.0
+    assert np.abs(eq.equalise(poses, np.zeros(len(poses), int), taps) - poses).max() < 1e-5
+
+
+def test_taps_follow_the_requested_gains_and_pass_a_still_pose():
+    freqs = np.array([0.5, 1.0, 2.0, 3.0, 6.0, 12.0])
+    gains = np.array([1.5, 2.0, 2.0, 1.0, 0.5, 0.5])
+    taps = eq.gain_taps(freqs, gains, FPS)
+    assert taps.sum() == pytest.approx(1.0)
+    np.testing.assert_allclose(taps, taps[::-1])  # zero phase
+    response = amplitude_response(taps, [0.0, 1.5, 2.0, 8.0], FPS)
+    assert response[0] == pytest.approx(1.0, abs=1e-6)
+    # within 0.25: 4 s of taps blur the curve over about half a hertz
+    np.testing.assert_allclose(response[1:], [2.0, 2.0, 0.5], atol=0.25)
+
+
+def test_a_boost_makes_the_swing_bigger_and_keeps_every_bone_length():
+    poses = swinging_dance(turn=True)
+    taps = eq.gain_taps(np.array([1.0, 2.0, 3.0, 4.0]), np.array([2.0, 2.0, 1.0, 1.0]), FPS)[None]
+    out = eq.equalise(poses, np.zeros(len(poses), int), taps)
+    np.testing.assert_allclose(bone_lengths(out), bone_lengths(poses), atol=1e-5)
+    middle = slice(48, -48)  # away from the reflected ends
+    speed = lambda p: np.linalg.norm(np.diff(p[middle], axis=0), axis=-1)[:, [4, 7]].mean()  # noqa: E731
+    assert speed(out) > 1.5 * speed(poses)
+    # twice the swing, yet the wrists' worst jerk grows far less (the gain is 1 above 3 Hz),
+    # even while the shoulder line turns through zero width
+    jerk = lambda p: np.linalg.norm(np.diff(p[middle], 3, axis=0), axis=-1)[:, [4, 7]].max()  # noqa: E731
+    assert jerk(out) < 1.5 * jerk(poses)
+
+
+def test_fitted_gains_undo_a_missing_band():
+    real = np.stack([swinging_dance(64, amplitude=0.6, seed=s) for s in range(12)])
+    weak = np.stack([swinging_dance(64, amplitude=0.3, seed=s) for s in range(12)])
+    freqs, gains = eq.fit_gains(real, weak, FPS)
+    at_swing = gains[np.argmin(np.abs(freqs - 1.5))]
+    assert 1.5 < at_swing <= eq.MAX_GAIN
+    assert (gains[freqs >= eq.BOOST_LIMIT_HZ] <= 1.0).all() and (gains >= eq.MIN_GAIN).all()
+    same_freqs, same = eq.fit_gains(real, real, FPS)
+    np.testing.assert_allclose(same, 1.0)
