@@ -127,6 +127,8 @@ def run(args):
         if segments is None or any(s.style not in runtime.style_names for s in segments):
             segments = single_style(duration, style)
         smoothing = "output filter" if runtime.filter_taps is not None else "smoothing spline"
+        if runtime.equaliser_taps is not None:
+            smoothing += " + equaliser"
         _timed(rows, "generate", lambda: generate_dance(runtime, duration, args.seed, segments, fps=args.fps,
                                                          foot_lock=False, beat_sync=False),
                f"GP noise + generator + {smoothing}")
