@@ -30,6 +30,9 @@ CONTACT_HEIGHT = 0.1  # torso lengths above the ground line (the skating metric 
 CONTACT_SPEED = 0.06  # torso lengths per frame at 24 fps, scaled with the frame rate
 MIN_CONTACT_FRAMES = 3  # at 24 fps
 GAP_FRAMES = 2
+SPLIT_STEP_FRAMES = 8  # at 24 fps: the step cut between two halves of a drifting plant
+# at 24 fps; 6 measured jerk 1.24 / 1.30 / 1.20 x real (ballet / pop / salsa) against 1.27 / 1.34 / 1.26,
+# but salsa 2D skating 0.027 against 0.018
 BLEND_FRAMES = 4
 STEP_CLEARANCE = 0.08  # torso lengths (the skating metric counts a foot within 0.05 of its ground as down)
 LAND_FRAMES = 2  # at 24 fps: the foot is already still sideways this long before a plant (and after)
@@ -105,7 +108,7 @@ def contact_frames(poses, fps, height=CONTACT_HEIGHT, speed=CONTACT_SPEED):
             if b - a < min_frames:
                 contact[a:b] = False
         _grow_while_near(contact, near)
-        step_frames = 2 * max(1, int(round(BLEND_FRAMES * fps / REFERENCE_FPS)))
+        step_frames = max(2, int(round(SPLIT_STEP_FRAMES * fps / REFERENCE_FPS)))
         _split_drifting_plants(contact, x, MAX_DRIFT * scale, step_frames)
         for a, b in _runs(contact):
             if b - a < min_frames:
@@ -226,7 +229,8 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES):
         # leg is straight, so a frame's own thigh + shin leaves no room at all)
         leg = np.full(len(out), np.percentile(thigh + shin, 95))
         if _split_unreachable_plants(contacts[side], out[:, hip], out[:, ankle], REACH * leg,
-                                     2 * blend, max(2, int(round(MIN_CONTACT_FRAMES * fps / REFERENCE_FPS)))):
+                                     max(2, int(round(SPLIT_STEP_FRAMES * fps / REFERENCE_FPS))),
+                                     max(2, int(round(MIN_CONTACT_FRAMES * fps / REFERENCE_FPS)))):
             weight, owner, runs = lock_weights(contacts[side], blend)
             if not runs:
                 continue
