@@ -55,6 +55,13 @@ def test_the_calibrated_copy_carries_gains_and_changes_the_dance(calibrated):
                                   generate_dance(before, 6.0, 1, segments).poses)
 
 
+@pytest.mark.parametrize("duration,fps", [(0.5, 24), (1.7, 30)])
+def test_dances_shorter_than_the_taps_still_come_out_whole(calibrated, duration, fps):
+    runtime = GeneratorRuntime.load(calibrated[1])
+    poses = generate_dance(runtime, duration, 2, single_style(duration, "pop"), fps=fps).poses
+    assert poses.shape == (round(duration * fps), 25, 2) and np.isfinite(poses).all()
+
+
 def test_bad_settings_are_one_clear_error(calibrated, tmp_path):
     plain, out, _ = calibrated
     r = _run(["--weights", plain, "--data", str(tmp_path), "--out", plain])
