@@ -29,7 +29,7 @@ import numpy as np
 from ..skeleton import JOINT_INDEX, MID_HIP, NECK, NUM_JOINTS, PARENTS
 from .output_filter import apply_output_filter
 
-HALF_WIDTH = 48  # taps each side: 97 taps, 4 s at 24 fps, resolving 0.25 Hz
+HALF_WIDTH = 48  # taps each side: 97 taps, 4 s at 24 fps (the response blurs over about half a hertz)
 MIN_GAIN, MAX_GAIN = 0.4, 2.5
 # no gain above 1 from here up: jerk lives there, and real mocap's power there is partly marker noise;
 # a 4 Hz limit raised ballet's kinetic FID from 1.0 to 1.4 x its floor for 0.01 more speed
