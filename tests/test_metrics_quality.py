@@ -6,7 +6,8 @@ import pytest
 
 from core.metrics.copying import copy_check, nearest_distances, replica_share
 from core.metrics.independent import LinearStyleClassifier, mirror_windows, orientation_histograms, recall_per_style
-from core.metrics.quality import motion_quality, passes, style_row
+from core.metrics.feet import foot_skating_2d
+from core.metrics.quality import format_report, motion_quality, passes, style_row
 
 FPS = 24.0
 BASE = np.array([
@@ -86,3 +87,12 @@ def test_motion_quality_report_without_stgcn():
     assert report["classifiers"]["linear"]["real"]["a"] >= 0.9
     assert all(row["passes"]["recognised_linear"] for row in report["styles"].values())
     assert report["styles"]["a"]["kinetic_fid_floor"] > 0
+
+
+def test_the_skating_ratio_comes_with_its_contact_frame_count():
+    train, val, gen = dataset(12, 0), dataset(8, 1), dataset(8, 2)
+    report = motion_quality(train, val, gen, ["a", "b", "c"], FPS, stgcn=False, progress=lambda text: None)
+    row = report["styles"]["a"]
+    mine = gen["windows"][gen["styles"] == 0]
+    assert row["contact_frames_generated"] == sum(foot_skating_2d(w, FPS)["contact_frames"] for w in mine)
+    assert f"[{row['contact_frames_generated']} fr]" in format_report(report)

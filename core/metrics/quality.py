@@ -29,9 +29,11 @@ def mean_speed(windows):
 
 
 def pooled_skating(windows, fps):
+    """(skating frames / contact frames, contact frames) over all windows: a ratio of a handful
+    of contact frames says little, so the count travels with it."""
     counts = [foot_skating_2d(w, fps) for w in windows]
     contact = sum(c["contact_frames"] for c in counts)
-    return sum(c["skating_frames"] for c in counts) / contact if contact else 0.0
+    return (sum(c["skating_frames"] for c in counts) / contact if contact else 0.0), int(contact)
 
 
 def _subsample(count, size, seed):
@@ -56,12 +58,13 @@ def style_row(other_w, val_w, gen_w, fps, seed=0):
     speed_real, speed_gen = mean_speed(val_w), mean_speed(gen_w)
     jerk_real = float(np.mean([mean_jerk(w, fps) for w in val_w]))
     jerk_gen = float(np.mean([mean_jerk(w, fps) for w in gen_w]))
-    skate_real, skate_gen = pooled_skating(val_w, fps), pooled_skating(gen_w, fps)
+    (skate_real, contact_real), (skate_gen, contact_gen) = pooled_skating(val_w, fps), pooled_skating(gen_w, fps)
     return {
         "kinetic_fid": generated, "kinetic_fid_floor": floor, "kinetic_fid_over_floor": generated / max(floor, 1e-9),
         "speed_generated": speed_gen, "speed_real": speed_real, "speed": speed_gen / max(speed_real, 1e-12),
         "jerk_generated": jerk_gen, "jerk_real": jerk_real, "jerk": jerk_gen / max(jerk_real, 1e-12),
         "skating_generated": skate_gen, "skating_real": skate_real,
+        "contact_frames_generated": contact_gen, "contact_frames_real": contact_real,
         "skating_bound": max(1.5 * skate_real, skate_real + 0.03),
         "windows_generated": int(len(gen_w)), "windows_real": int(len(val_w)),
     }
@@ -133,7 +136,8 @@ def motion_quality(train, val, gen, style_names, fps, seed=0, stgcn=True, refere
 
 def format_report(report):
     """A markdown table, one row per style."""
-    lines = ["| style | kinetic FID / floor | speed / real | jerk / real | foot skating gen / real (bound) |"
+    lines = ["| style | kinetic FID / floor | speed / real | jerk / real |"
+             " foot skating gen / real [contact frames] (bound) |"
              " recognised (linear, ST-GCN; real ceiling) | copy check NN median gen / held-out | replicas | passes |",
              "|---|---|---|---|---|---|---|---|---|"]
     for name, row in report["styles"].items():
@@ -147,7 +151,9 @@ def format_report(report):
         failed = [k for k, ok in row["passes"].items() if not ok]
         lines.append(
             f"| {name} | {row['kinetic_fid']:.2f} / {row['kinetic_fid_floor']:.2f} = {row['kinetic_fid_over_floor']:.2f} "
-            f"| {row['speed']:.2f} | {row['jerk']:.2f} | {row['skating_generated']:.3f} / {row['skating_real']:.3f} "
-            f"({row['skating_bound']:.3f}) | {', '.join(rec)} | {cc['generated_median']:.3f} / {cc['heldout_median']:.3f} "
+            f"| {row['speed']:.2f} | {row['jerk']:.2f} | {row['skating_generated']:.3f} "
+            f"[{row.get('contact_frames_generated', '?')} fr] / {row['skating_real']:.3f} "
+            f"[{row.get('contact_frames_real', '?')} fr] ({row['skating_bound']:.3f}) | {', '.join(rec)} "
+            f"| {cc['generated_median']:.3f} / {cc['heldout_median']:.3f} "
             f"| {'-' if replicas is None else f'{replicas:.3f}'} | {'all' if not failed else 'fails ' + ', '.join(failed)} |")
     return "\n".join(lines)
