@@ -22,7 +22,6 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from core.errors import DanceError  # noqa: E402
 from core.metrics import quality  # noqa: E402
 from core.metrics.normalise import windows as cut_windows  # noqa: E402
 from core.metrics.real_data import gan_validation_groups, load_mocap_folder, select_groups  # noqa: E402
@@ -114,8 +113,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except DanceError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+    import _exit
+
+    _exit.run(main)

@@ -81,8 +81,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except DanceError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+    import _exit
+
+    _exit.run(main)

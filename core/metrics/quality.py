@@ -152,8 +152,8 @@ def format_report(report):
         lines.append(
             f"| {name} | {row['kinetic_fid']:.2f} / {row['kinetic_fid_floor']:.2f} = {row['kinetic_fid_over_floor']:.2f} "
             f"| {row['speed']:.2f} | {row['jerk']:.2f} | {row['skating_generated']:.3f} "
-            f"[{row.get('contact_frames_generated', '?')} fr] / {row['skating_real']:.3f} "
-            f"[{row.get('contact_frames_real', '?')} fr] ({row['skating_bound']:.3f}) | {', '.join(rec)} "
+            f"[{row['contact_frames_generated']} fr] / {row['skating_real']:.3f} "
+            f"[{row['contact_frames_real']} fr] ({row['skating_bound']:.3f}) | {', '.join(rec)} "
             f"| {cc['generated_median']:.3f} / {cc['heldout_median']:.3f} "
             f"| {'-' if replicas is None else f'{replicas:.3f}'} | {'all' if not failed else 'fails ' + ', '.join(failed)} |")
     return "\n".join(lines)

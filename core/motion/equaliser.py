@@ -27,7 +27,7 @@ numpy only (runs in Blender)."""
 import numpy as np
 
 from ..skeleton import JOINT_INDEX, MID_HIP, NECK, NUM_JOINTS, PARENTS
-from .output_filter import apply_output_filter
+from .output_filter import apply_output_filter, velocity_spectrum
 
 HALF_WIDTH = 48  # taps each side: 97 taps, 4 s at 24 fps (the response blurs over about half a hertz)
 MIN_GAIN, MAX_GAIN = 0.4, 2.5
@@ -89,13 +89,12 @@ def from_joint_angles(root, lengths, angles):
     """The inverse of to_joint_angles: (T, 25, 2) float64."""
     frames = len(root)
     poses = np.zeros((frames, NUM_JOINTS, 2))
-    absolute = np.zeros((frames, NUM_JOINTS))
     poses[:, MID_HIP] = root
     for joint in ORDER:  # a joint's reference bone is always built before it
         ref = REFERENCE[joint]
         base = 0.0 if ref is None else _angle(poses[:, ref[1]] - poses[:, ref[0]])
-        absolute[:, joint] = base + angles[:, joint]
-        direction = np.stack([np.cos(absolute[:, joint]), np.sin(absolute[:, joint])], axis=-1)
+        absolute = base + angles[:, joint]
+        direction = np.stack([np.cos(absolute), np.sin(absolute)], axis=-1)
         poses[:, joint] = poses[:, PARENT[joint]] + lengths[:, joint, None] * direction
     return poses
 
@@ -132,11 +131,7 @@ def signal_spectrum(windows, fps):
     for window in np.asarray(windows, dtype=np.float64):
         root, lengths, angles = to_joint_angles(window)
         rows.append(np.concatenate([root, angles[:, DRIVEN] * lengths[:, DRIVEN].mean(axis=0)], axis=1))
-    v = np.diff(np.stack(rows), axis=1)
-    v = v - v.mean(axis=1, keepdims=True)
-    hann = np.hanning(v.shape[1])[None, :, None]
-    power = (np.abs(np.fft.rfft(v * hann, axis=1)) ** 2).sum(axis=2).mean(axis=0)
-    return np.fft.rfftfreq(v.shape[1], d=1.0 / fps), power
+    return velocity_spectrum(np.stack(rows)[..., None], fps)
 
 
 def fit_gains(real_windows, generated_windows, fps, smooth_bins=1):

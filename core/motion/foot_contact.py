@@ -70,6 +70,11 @@ def _runs(mask):
     return list(zip(np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]))
 
 
+def _frames_at(frames_at_24, fps, least=1):
+    """A frame count given at 24 fps, at `fps` (at least `least`)."""
+    return max(least, int(round(frames_at_24 * fps / REFERENCE_FPS)))
+
+
 SOLES = {side: [_idx(f"{side[0].upper()}Heel"), _idx(f"{side[0].upper()}BigToe")] for side in LEGS}
 
 
@@ -81,14 +86,15 @@ def ground_line(poses, fps):
     return running_percentile(lowest, max(3, int(round(GROUND_WINDOW_SECONDS * fps))), GROUND_PERCENTILE), scale
 
 
-def contact_frames(poses, fps, height=CONTACT_HEIGHT, speed=CONTACT_SPEED):
-    """{'left': bool (T,), 'right': bool (T,)} foot contacts of (T, 25, 2) body-unit poses."""
+def contact_frames(poses, fps, height=CONTACT_HEIGHT, speed=CONTACT_SPEED, line=None):
+    """{'left': bool (T,), 'right': bool (T,)} foot contacts of (T, 25, 2) body-unit poses.
+    `line`: ground_line(poses, fps), when the caller has it already."""
     poses = np.asarray(poses, dtype=np.float64)
     t = len(poses)
-    ground, scale = ground_line(poses, fps)
+    ground, scale = ground_line(poses, fps) if line is None else line
     per_frame = REFERENCE_FPS / float(fps)
-    min_frames = max(2, int(round(MIN_CONTACT_FRAMES * fps / REFERENCE_FPS)))
-    gap = max(1, int(round(GAP_FRAMES * fps / REFERENCE_FPS)))
+    min_frames = _frames_at(MIN_CONTACT_FRAMES, fps, least=2)
+    gap = _frames_at(GAP_FRAMES, fps)
     out = {}
     for side, points in SOLES.items():
         above = poses[:, points, 1] - ground[:, None]
@@ -108,8 +114,7 @@ def contact_frames(poses, fps, height=CONTACT_HEIGHT, speed=CONTACT_SPEED):
             if b - a < min_frames:
                 contact[a:b] = False
         _grow_while_near(contact, near)
-        step_frames = max(2, int(round(SPLIT_STEP_FRAMES * fps / REFERENCE_FPS)))
-        _split_drifting_plants(contact, x, MAX_DRIFT * scale, step_frames)
+        _split_drifting_plants(contact, x, MAX_DRIFT * scale, _frames_at(SPLIT_STEP_FRAMES, fps, least=2))
         for a, b in _runs(contact):
             if b - a < min_frames:
                 contact[a:b] = False
@@ -215,8 +220,9 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES):
     returns (poses float32, contacts {'left', 'right': bool (T,)})."""
     out = np.asarray(poses, dtype=np.float64).copy()
     ground, scale = ground_line(out, fps)
-    contacts = contact_frames(out, fps)
-    blend = max(1, int(round(blend * fps / REFERENCE_FPS)))
+    contacts = contact_frames(out, fps, line=(ground, scale))
+    blend = _frames_at(blend, fps)
+    lead = _frames_at(LAND_FRAMES, fps)
     for side, (hip_name, knee_name, ankle_name, foot_names) in LEGS.items():
         weight, owner, runs = lock_weights(contacts[side], blend)
         if not runs:
@@ -229,8 +235,8 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES):
         # leg is straight, so a frame's own thigh + shin leaves no room at all)
         leg = np.full(len(out), np.percentile(thigh + shin, 95))
         if _split_unreachable_plants(contacts[side], out[:, hip], out[:, ankle], REACH * leg,
-                                     max(2, int(round(SPLIT_STEP_FRAMES * fps / REFERENCE_FPS))),
-                                     max(2, int(round(MIN_CONTACT_FRAMES * fps / REFERENCE_FPS)))):
+                                     _frames_at(SPLIT_STEP_FRAMES, fps, least=2),
+                                     _frames_at(MIN_CONTACT_FRAMES, fps, least=2)):
             weight, owner, runs = lock_weights(contacts[side], blend)
             if not runs:
                 continue
@@ -238,7 +244,6 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES):
         anchors = np.stack([out[a:b, moving].mean(axis=0) for a, b in runs])  # (runs, joints, 2)
         # the foot stops moving sideways LAND_FRAMES before it comes down and after it lifts
         # off: easing both ways at once slid a low foot into its plant
-        lead = max(1, int(round(LAND_FRAMES * fps / REFERENCE_FPS)))
         across, across_owner, _ = lock_weights(contacts[side], blend, lead)
         frames = np.nonzero(across > 0)[0]
         rows = frames[:, None]
@@ -252,7 +257,7 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES):
         if easing.any():
             rows_e = np.nonzero(easing)[0]
             clearance = STEP_CLEARANCE * scale * np.sin(np.pi * across[rows_e])
-            sole = out[rows_e][:, [_idx(n) for n in foot_names[:2]], 1].min(axis=1)
+            sole = out[rows_e][:, SOLES[side], 1].min(axis=1)
             out[rows_e[:, None], moving, 1] += np.maximum(ground[rows_e] + clearance - sole, 0.0)[:, None]
         # a lock the leg cannot reach from where the hip is now: the foot comes just close enough
         reach = out[frames, ankle] - out[frames, hip]
