@@ -537,23 +537,33 @@ def travel_in_depth(joints, contacts, fps, leak_s):
 
 
 def lock_feet(joints, contacts, target_lengths, options):
-    """Keep each planted foot where its contact began (horizontal) and on the floor,
-    easing the correction out over a few frames after the contact ends; the leg is
-    re-solved with two-bone IK so bone lengths stay exact."""
+    """Keep each planted foot at one spot (horizontal) and on the floor while it is
+    planted, easing the correction in over a few frames before the contact and out after
+    it; the leg is re-solved with two-bone IK so bone lengths stay exact. The spot is
+    the ankle's mean over the contact, which moves the leg least (held-out mocap: MPJPE
+    53.0 -> 52.0 mm against the spot where the contact began; assets/models/lifter.md)."""
     out = joints.copy()
     n = joints.shape[0]
     blend = max(1, options.lock_blend_frames)
+    ease = 1.0 - np.arange(1, blend + 1) / (blend + 1.0)
     for k, side in enumerate(("left", "right")):
         foot = list(FOOT_JOINTS[side])
         hip, knee, ankle = LEG_CHAINS[side]
         offset = np.zeros((n, 3))
+        # between contacts: the eases out of the last one and into the next, summed
+        # (and normalised where a short gap makes their weights add up to over 1)
+        eased, weights = np.zeros((n, 3)), np.zeros(n)
         for a, b in _spans(contacts[:, k]):
-            anchor = joints[a, ankle, :2]
+            anchor = joints[a:b, ankle, :2].mean(axis=0)
             offset[a:b, :2] = anchor - joints[a:b, ankle, :2]
             offset[a:b, 2] = -joints[a:b, foot, 2].min(axis=1)
-            for i in range(1, blend + 1):
-                if b + i - 1 < n and not contacts[b + i - 1, k]:
-                    offset[b + i - 1] = offset[b - 1] * (1.0 - i / (blend + 1.0))
+            for i, weight in enumerate(ease, start=1):
+                for t, held in ((b + i - 1, offset[b - 1]), (a - i, offset[a])):
+                    if 0 <= t < n and not contacts[t, k]:
+                        eased[t] += weight * held
+                        weights[t] += weight
+        free = ~contacts[:, k]
+        offset[free] = eased[free] / np.maximum(weights[free], 1.0)[:, None]
         if not offset.any():
             continue
         target = joints[:, ankle] + offset

@@ -152,3 +152,24 @@ def test_planted_feet_carry_the_body_in_depth_and_the_travel_leaks_away():
     travel = leaky[:, 8, 1] - joints[:, 8, 1]
     assert abs(travel[-1]) < 0.2 * abs(travel[23])  # half a second later most of it has leaked back
     assert np.array_equal(lifting.travel_in_depth(joints, np.zeros((n, 2), bool), 24.0, 4.0), joints)
+
+
+def test_planted_foot_holds_its_mean_spot_and_eases_between_plants():
+    # the left foot drifts 2 mm a frame in x; contacts 0-9 and 11-29, one free frame between;
+    # knees a little forward, so the legs are bent and the IK can reach
+    rest = DEFAULT_REST_JOINTS - [0.0, 0.0, DEFAULT_REST_JOINTS[:, 2].min()]
+    rest[[J["LKnee"], J["RKnee"]], 1] -= 0.08
+    joints = np.repeat(rest[None], 30, axis=0)
+    left_foot = [J[n] for n in ("LAnkle", "LBigToe", "LSmallToe", "LHeel")]
+    joints[:, left_foot, 0] += 0.002 * np.arange(30)[:, None]
+    contacts = np.zeros((30, 2), dtype=bool)
+    contacts[:10, 0] = contacts[11:, 0] = True
+    lengths = bone_lengths(rest)
+    out = lifting.lock_feet(joints, contacts, lengths, LiftOptions(lock_blend_frames=4))
+    ankle = J["LAnkle"]
+    first, second = joints[:10, ankle, 0].mean(), joints[11:, ankle, 0].mean()
+    assert np.allclose(out[:10, ankle, 0], first, atol=1e-6) and np.allclose(out[11:, ankle, 0], second, atol=1e-6)
+    # the free frame lies between the two spots, not back at the unlocked drift
+    assert first < out[10, ankle, 0] < second
+    assert np.abs(np.diff(out[:, ankle, 0])).max() < 0.6 * (second - first)
+    assert np.allclose(bone_lengths(out), lengths[None], atol=1e-6)
