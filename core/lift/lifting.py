@@ -541,7 +541,7 @@ def lock_feet(joints, contacts, target_lengths, options):
     planted, easing the correction in over a few frames before the contact and out after
     it; the leg is re-solved with two-bone IK so bone lengths stay exact. The spot is
     the ankle's mean over the contact, which moves the leg least (held-out mocap: MPJPE
-    53.0 -> 52.0 mm against the spot where the contact began; assets/models/lifter.md)."""
+    53.0 -> 52.1 mm against the spot where the contact began; assets/models/lifter.md)."""
     out = joints.copy()
     n = joints.shape[0]
     blend = max(1, options.lock_blend_frames)

@@ -4,8 +4,11 @@ source is motion capture, style ids and clip groups (for splits that keep a clip
 overlapping windows together).
 
 Sources: a windows .npz (keys windows, styles, style_names, fps; optional groups,
-joints3d), or a folder of CMU ASF/AMC dance trials, seen by an orthographic front
-camera (core.lift.lifting.project). Parsed folders are cached under runs/."""
+joints3d), or a folder of CMU ASF/AMC dance trials, glitch-repaired as for training
+(core.data.repair) and each window seen from the dancer's front: an orthographic camera
+at the window's mean facing (salsa's couple faces along the capture room's X axis, so a
+camera fixed in the room sees it side-on, where the forward-back basic step is a slide
+across the picture). Parsed folders are cached under runs/."""
 
 import hashlib
 import os
@@ -16,7 +19,6 @@ from ..atomic import write_atomically
 from ..errors import DanceError
 from ..paths import ROOT
 from ._checks import npz_arrays
-from .normalise import windows as cut_windows
 
 WINDOW = 64
 CACHE_DIR = os.path.join(ROOT, "runs", "metrics_cache")
@@ -35,17 +37,46 @@ def load_windows_npz(path):
     }
 
 
+# bump when the windows change meaning (2: glitch repair, frontal camera per window)
+CACHE_VERSION = 2
+
+
 def _cache_path(folder, fps, stride):
     names = sorted(n for n in os.listdir(folder) if n.lower().endswith((".amc", ".asf")))
     stamp = "|".join(f"{n}:{os.path.getsize(os.path.join(folder, n))}" for n in names)
-    digest = hashlib.sha1(f"{os.path.abspath(folder)}|{fps}|{stride}|{stamp}".encode()).hexdigest()[:12]
+    key = f"{CACHE_VERSION}|{os.path.abspath(folder)}|{fps}|{stride}|{stamp}"
+    digest = hashlib.sha1(key.encode()).hexdigest()[:12]
     return os.path.join(CACHE_DIR, f"real_cmu_{digest}.npz")
+
+
+def frontal_windows(joints, length=WINDOW, stride=32):
+    """(T, 25, 3) Z-up joints -> (M, length, 25, 2) windows, each seen by an orthographic
+    camera in front of the dancer (the window's mean facing, core.data.body25.facing_yaw),
+    x to the viewer's right, y up; origin the window's first mid-hip, unit the trial's
+    median 2D torso length."""
+    from ..data.body25 import facing_yaw
+    from ..skeleton import MID_HIP
+
+    joints = np.asarray(joints, dtype=np.float64)
+    starts = range(0, len(joints) - length + 1, stride)
+    flat = []
+    for start in starts:
+        w = joints[start:start + length]
+        yaw = float(np.angle(np.exp(1j * facing_yaw(w)).mean()))
+        c, s = np.cos(-yaw), np.sin(-yaw)
+        x = c * w[..., 0] - s * w[..., 1]  # turned so the dancer faces -Y, the camera
+        flat.append(np.stack([x, w[..., 2]], axis=-1))
+    if not flat:
+        return np.zeros((0, length, 25, 2))
+    flat = np.stack(flat)
+    torso = np.median(np.linalg.norm(flat[:, :, 1] - flat[:, :, MID_HIP], axis=-1))
+    return (flat - flat[:, :1, MID_HIP:MID_HIP + 1]) / max(float(torso), 1e-9)
 
 
 def load_mocap_folder(folder, fps, stride=32, progress=print):
     from ..data import asf_amc, body25, cmu
+    from ..data.repair import repair_glitches
     from ..data.resample import resample
-    from ..lift.lifting import project
 
     cache = _cache_path(folder, fps, stride)
     if os.path.isfile(cache):
@@ -59,9 +90,9 @@ def load_mocap_folder(folder, fps, stride=32, progress=print):
     parts = {"windows": [], "joints3d": [], "styles": [], "groups": []}
     for k, (trial, style, capture_fps, asf, amc) in enumerate(trials):
         progress(f"real data: {trial} ({style}) {k + 1}/{len(trials)}")
-        joints = resample(body25.to_body25(asf_amc.load_asf_amc(asf, amc, capture_fps)), capture_fps, fps)
-        flat = project(joints)
-        w2 = cut_windows(flat, WINDOW, stride)
+        joints, _, _ = repair_glitches(body25.to_body25(asf_amc.load_asf_amc(asf, amc, capture_fps)), capture_fps)
+        joints = resample(joints, capture_fps, fps)
+        w2 = frontal_windows(joints, WINDOW, stride)
         starts = range(0, len(joints) - WINDOW + 1, stride)
         w3 = np.stack([joints[s:s + WINDOW] for s in starts]) if len(w2) else np.zeros((0, WINDOW, 25, 3))
         parts["windows"].append(w2)

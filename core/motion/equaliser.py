@@ -16,13 +16,16 @@ flips, and a joint angle taken from it would jump by half a turn (filtered, that
 became a jerk). Hips, shoulders and head hang on the torso too; feet, hands, eyes and ears
 keep their angle to their parent bone. Angles are unwrapped along time. The torso's lean, the
 head, elbows, wrists, knees and ankles (DRIVEN) and the mid-hip's path go through one
-zero-phase FIR per style; every other angle and every length stays as generated. Gains
-are 1 at 0 Hz, so the mean pose and steady travel are unchanged.
+zero-phase FIR per style. A second, cut-only curve per style (optional in a weights file)
+filters everything else: every other angle and every bone's 2D length (foreshortening
+jitter: generated 2D lengths change 1.4-1.8 x as fast as real ones, and the shoulders,
+head and feet shook at 4-6 Hz with 2-2.7 x real velocity power, most of the excess jerk).
+Gains are 1 at 0 Hz, so the mean pose and steady travel are unchanged.
 
 Fitting (`fit_gains`): the per-frequency ratio of real to generated amplitude of these
 signals' velocities (64-frame windows, length-weighted so each bone counts by how far its
-joint moves), clipped to [MIN_GAIN, MAX_GAIN] and to at most 1 from BOOST_LIMIT_HZ up.
-numpy only (runs in Blender)."""
+joint moves), clipped to [MIN_GAIN, MAX_GAIN] and to at most 1 from BOOST_LIMIT_HZ up
+(the rest curve: to [MIN_GAIN, 1], it only takes away). numpy only (runs in Blender)."""
 
 import numpy as np
 
@@ -37,6 +40,9 @@ BOOST_LIMIT_HZ = 3.0
 WINDOW = 64  # frames, as the quality check and the trainer cut dances
 DRIVEN = tuple(JOINT_INDEX[name] for name in (
     "Neck", "Nose", "RElbow", "RWrist", "LElbow", "LWrist", "RKnee", "RAnkle", "LKnee", "LAnkle"))
+BONES = tuple(j for j in range(NUM_JOINTS) if j != MID_HIP)  # each joint's bone to its parent
+REST = tuple(j for j in BONES if j not in DRIVEN)  # angles the rest curve filters (with every length)
+PARTS = ("driven", "rest")
 
 
 def _tree():
@@ -112,42 +118,57 @@ def gain_taps(freqs_hz, gains, fps, half_width=HALF_WIDTH):
     return taps
 
 
-def equalise(poses, frame_styles, taps):
+def equalise(poses, frame_styles, taps, rest_taps=None):
     """Apply per-style taps (S, K) to (T, 25, 2) poses with style ids (T,): the DRIVEN
-    joint angles and the mid-hip's path are filtered, the rest kept. float32 (T, 25, 2)."""
+    joint angles and the mid-hip's path are filtered; with `rest_taps` (S, K) the other
+    angles and every bone length too, else they are kept. float32 (T, 25, 2)."""
     root, lengths, angles = to_joint_angles(poses)
     signals = np.concatenate([root, angles[:, DRIVEN]], axis=1)[:, :, None]
     filtered = apply_output_filter(signals, frame_styles, taps).astype(np.float64)[:, :, 0]
     angles = angles.copy()
     angles[:, DRIVEN] = filtered[:, 2:]
+    if rest_taps is not None:
+        rest = np.concatenate([lengths[:, BONES], angles[:, REST]], axis=1)[:, :, None]
+        rest = apply_output_filter(rest, frame_styles, rest_taps).astype(np.float64)[:, :, 0]
+        lengths = lengths.copy()
+        lengths[:, BONES] = np.maximum(rest[:, :len(BONES)], 0.0)
+        angles[:, REST] = rest[:, len(BONES):]
     return from_joint_angles(filtered[:, :2], lengths, angles).astype(np.float32)
 
 
-def signal_spectrum(windows, fps):
-    """(frequencies, mean velocity power) of the equalised signals of (M, T, 25, 2)
-    windows: the mid-hip's path and the DRIVEN angles, each angle weighted by its bone's
-    mean length (so it counts by how far its joint moves); Hann window, mean removed."""
-    rows = []
-    for window in np.asarray(windows, dtype=np.float64):
-        root, lengths, angles = to_joint_angles(window)
-        rows.append(np.concatenate([root, angles[:, DRIVEN] * lengths[:, DRIVEN].mean(axis=0)], axis=1))
+def _signals(window, part):
+    """(T, C) signals of one (T, 25, 2) window that the `part` curve filters, each angle
+    times its bone's mean length (so it counts by how far its joint moves)."""
+    joints = DRIVEN if part == "driven" else BONES
+    bones = (window[:, list(joints)] - window[:, [PARENT[j] for j in joints]]).reshape(len(window), -1)
+    return np.concatenate([window[:, MID_HIP], bones], axis=1) if part == "driven" else bones
+
+
+def signal_spectrum(windows, fps, part="driven"):
+    """(frequencies, mean velocity power) of the signals the `part` curve ("driven": the
+    mid-hip's path and the DRIVEN angles; "rest": every bone length and the other angles)
+    filters in (M, T, 25, 2) windows; Hann window, mean removed."""
+    rows = [_signals(window, part) for window in np.asarray(windows, dtype=np.float64)]
     return velocity_spectrum(np.stack(rows)[..., None], fps)
 
 
-def fit_gains(real_windows, generated_windows, fps, smooth_bins=1):
+def fit_gains(real_windows, generated_windows, fps, smooth_bins=1, part="driven"):
     """(frequencies (F,), gains (F,)): sqrt(real / generated) velocity power of the
-    equalised signals per frequency bin (0 Hz left out), averaged over 2 smooth_bins + 1
+    `part` signals per frequency bin (0 Hz left out), averaged over 2 smooth_bins + 1
     neighbouring bins, clipped by clip_gains."""
-    freqs, real = signal_spectrum(real_windows, fps)
-    _, generated = signal_spectrum(generated_windows, fps)
+    freqs, real = signal_spectrum(real_windows, fps, part)
+    _, generated = signal_spectrum(generated_windows, fps, part)
     kernel = np.ones(2 * smooth_bins + 1) / (2 * smooth_bins + 1)
     real_s = np.convolve(np.pad(real, smooth_bins, mode="edge"), kernel, mode="valid")
     gen_s = np.convolve(np.pad(generated, smooth_bins, mode="edge"), kernel, mode="valid")
     gains = np.sqrt(real_s / np.maximum(gen_s, 1e-12 * max(gen_s.max(), 1e-300)))
-    return freqs[1:], clip_gains(freqs[1:], gains[1:])
+    return freqs[1:], clip_gains(freqs[1:], gains[1:], part)
 
 
-def clip_gains(freqs, gains):
-    """Gains within [MIN_GAIN, MAX_GAIN], and at most 1 from BOOST_LIMIT_HZ up."""
+def clip_gains(freqs, gains, part="driven"):
+    """Gains within [MIN_GAIN, MAX_GAIN], and at most 1 from BOOST_LIMIT_HZ up (the rest
+    curve: at most 1 everywhere)."""
+    if part == "rest":
+        return np.clip(gains, MIN_GAIN, 1.0)
     ceiling = np.where(np.asarray(freqs) >= BOOST_LIMIT_HZ, 1.0, MAX_GAIN)
     return np.clip(gains, MIN_GAIN, ceiling)

@@ -113,7 +113,7 @@ def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foo
     if smooth and runtime.filter_taps is None:
         poses = smooth_poses(poses, model_fps)
     if equalise and runtime.equaliser_taps is not None:
-        poses = equalise_angles(poses, ids_model[:len(poses)], runtime.equaliser_taps)
+        poses = equalise_angles(poses, ids_model[:len(poses)], runtime.equaliser_taps, runtime.equaliser_rest_taps)
     if foot_lock:
         poses, _ = lock_feet(poses, model_fps)
     n_out = max(1, int(round(duration * fps_out)))

@@ -4,7 +4,9 @@ that carries them. numpy only: a few minutes on one core, no GAN training.
 
 Per style: the frontal 2D windows of the GAN's training trials (the same split the GAN
 trained on, so the held-out trials stay unseen) against `--seeds` dances of `--seconds`
-s generated without the equaliser, planted feet or beat sync (what the equaliser acts on).
+s generated with planted feet and without the equaliser or beat sync (the equaliser acts
+before both; the feet are planted in the check too). Two curves per style: one for the
+mid-hip path and the driven angles, a cut-only one for everything else (core.motion.equaliser).
 `--iterations` refits on the equalised dances and multiplies the gains: the angle
 signals are not exactly linear in the joints' speed."""
 
@@ -50,35 +52,42 @@ def _generated_windows(runtime, style, seeds, seconds):
 
 
 def fit(runtime, real_windows, real_styles, seeds=12, seconds=20.0, iterations=2, log=print):
-    """(taps (S, K) float32, report dict) for `runtime` (its own equaliser, if any, is
-    ignored) from real frontal windows (M, 64, 25, 2) with style ids in runtime order."""
+    """(taps (S, K) float32, rest taps (S, K) float32, report dict) for `runtime` (its own
+    equaliser, if any, is ignored) from real frontal windows (M, 64, 25, 2) with style ids
+    in runtime order. Each iteration fits both curves (core.motion.equaliser.PARTS) on the
+    dances the curves so far give."""
     if iterations < 1 or seeds < 1 or not math.isfinite(seconds) or seconds < 2 * equaliser.WINDOW / runtime.fps:
         raise DanceError("the equaliser needs --iterations and --seeds of at least 1 and --seconds of at least "
                          f"{2 * equaliser.WINDOW / runtime.fps:.1f}")
     styles = runtime.style_names
-    gains = [None] * len(styles)
-    taps = np.zeros((len(styles), 2 * equaliser.HALF_WIDTH + 1))
-    for s in range(len(styles)):
-        taps[s, equaliser.HALF_WIDTH] = 1.0
+    gains = {part: [None] * len(styles) for part in equaliser.PARTS}
+    identity = np.zeros((len(styles), 2 * equaliser.HALF_WIDTH + 1))
+    identity[:, equaliser.HALF_WIDTH] = 1.0
+    taps = {part: identity.copy() for part in equaliser.PARTS}
     freqs = None
     for iteration in range(iterations):
-        runtime.equaliser_taps = taps.astype(np.float32) if iteration else None
+        runtime.equaliser_taps = taps["driven"].astype(np.float32) if iteration else None
+        runtime.equaliser_rest_taps = taps["rest"].astype(np.float32) if iteration else None
         for s, style in enumerate(styles):
             real = real_windows[real_styles == s]
             if not len(real):
                 raise DanceError(f"no real windows of style '{style}' in the data: the equaliser needs each style")
-            freqs, step = equaliser.fit_gains(real, _generated_windows(runtime, style, seeds, seconds), runtime.fps)
-            gains[s] = step if gains[s] is None else equaliser.clip_gains(freqs, gains[s] * step)
-            taps[s] = equaliser.gain_taps(freqs, gains[s], runtime.fps)
-            bands = ", ".join(f"{lo:g}-{hi:g} Hz {np.mean(gains[s][(freqs >= lo) & (freqs < hi)]):.2f}"
-                              for lo, hi in ((0, 1), (1, 3), (3, 6), (6, 12.1)))
-            log(f"iteration {iteration + 1}: {style}: gains {bands}")
-    runtime.equaliser_taps = None
+            generated = _generated_windows(runtime, style, seeds, seconds)
+            for part in equaliser.PARTS:
+                freqs, step = equaliser.fit_gains(real, generated, runtime.fps, part=part)
+                old = gains[part][s]
+                gains[part][s] = step if old is None else equaliser.clip_gains(freqs, old * step, part)
+                taps[part][s] = equaliser.gain_taps(freqs, gains[part][s], runtime.fps)
+                bands = ", ".join(f"{lo:g}-{hi:g} Hz {np.mean(gains[part][s][(freqs >= lo) & (freqs < hi)]):.2f}"
+                                  for lo, hi in ((0, 1), (1, 3), (3, 6), (6, 12.1)))
+                log(f"iteration {iteration + 1}: {style} {part}: gains {bands}")
+    runtime.equaliser_taps = runtime.equaliser_rest_taps = None
     report = {"freqs": [round(float(f), 4) for f in freqs],
-              "gains": {style: [round(float(g), 4) for g in gains[s]] for s, style in enumerate(styles)},
-              "seeds": int(seeds), "seconds": float(seconds), "iterations": int(iterations),
-              "taps": int(taps.shape[1])}
-    return taps.astype(np.float32), report
+              "gains": {style: [round(float(g), 4) for g in gains["driven"][s]] for s, style in enumerate(styles)},
+              "rest_gains": {style: [round(float(g), 4) for g in gains["rest"][s]] for s, style in enumerate(styles)},
+              "parts": list(equaliser.PARTS), "seeds": int(seeds), "seconds": float(seconds),
+              "iterations": int(iterations), "taps": int(identity.shape[1])}
+    return taps["driven"].astype(np.float32), taps["rest"].astype(np.float32), report
 
 
 def run(args):
@@ -95,10 +104,11 @@ def run(args):
     print(f"{len(real)} frontal training windows ({', '.join(real.style_names)})", flush=True)
     order = [real.style_names.index(name) for name in runtime.style_names]
     real_styles = np.array([order.index(s) for s in real.styles])
-    taps, report = fit(runtime, real.windows, real_styles, args.seeds, args.seconds, args.iterations,
-                       log=lambda line: print(line, flush=True))
+    taps, rest_taps, report = fit(runtime, real.windows, real_styles, args.seeds, args.seconds, args.iterations,
+                                  log=lambda line: print(line, flush=True))
     arrays, meta = load_weights(args.weights, KIND, SUPPORTED_VERSIONS)
     arrays["equaliser.taps"] = taps
+    arrays["equaliser.rest_taps"] = rest_taps
     meta = dict(meta, equaliser=dict(report, data=os.path.basename(os.path.normpath(args.data)),
                                      split_seed=int(args.seed)))
     save_weights(args.out, arrays, meta)

@@ -89,3 +89,36 @@ def test_fitted_gains_undo_a_missing_band():
     assert (gains[freqs >= eq.BOOST_LIMIT_HZ] <= 1.0).all() and (gains >= eq.MIN_GAIN).all()
     same_freqs, same = eq.fit_gains(real, real, FPS)
     np.testing.assert_allclose(same, 1.0)
+
+
+def test_the_rest_curve_takes_the_shake_out_of_shoulders_and_head_and_leaves_the_swing():
+    poses = swinging_dance()
+    t = np.arange(len(poses)) / FPS
+    shaken = poses.copy()
+    rest_joints = [J[n] for n in ("RShoulder", "LShoulder", "REye", "LEye", "REar", "LEar")]
+    shaken[:, rest_joints, 1] += 0.03 * np.sin(2 * np.pi * 6.0 * t)[:, None]
+    identity = np.zeros((1, 2 * eq.HALF_WIDTH + 1))
+    identity[0, eq.HALF_WIDTH] = 1.0
+    cut = eq.gain_taps(np.array([3.0, 4.5, 12.0]), np.array([1.0, 0.4, 0.4]), FPS)[None]
+    styles = np.zeros(len(poses), int)
+    out = eq.equalise(shaken, styles, identity, rest_taps=cut)
+    middle = slice(48, -48)
+    wave = np.sin(2 * np.pi * 6.0 * t[middle])
+    shake = lambda p: (p[middle][:, rest_joints, 1] * wave[:, None]).mean(axis=0) * 2  # noqa: E731 (6 Hz amplitude)
+    np.testing.assert_allclose(shake(shaken), 0.03, atol=0.01)
+    assert np.abs(shake(out)).max() < 0.5 * 0.03
+    # the arms' 1.5 Hz swing (driven angles, identity taps) is drawn as before, on the steadier shoulders
+    swing = lambda p: np.linalg.norm(np.diff(p[middle], axis=0), axis=-1)[:, [4, 7]].mean()  # noqa: E731
+    assert swing(out) == pytest.approx(swing(shaken), rel=0.15)
+    assert np.isfinite(out).all()
+    # identity taps for both curves change nothing
+    both = eq.equalise(shaken, styles, identity, rest_taps=identity)
+    assert np.abs(both - shaken).max() < 1e-5
+
+
+def test_the_rest_curve_only_ever_cuts():
+    real = np.stack([swinging_dance(64, amplitude=0.6, seed=s) for s in range(12)])
+    weak = np.stack([swinging_dance(64, amplitude=0.3, seed=s) for s in range(12)])
+    _, driven = eq.fit_gains(real, weak, FPS)
+    _, rest = eq.fit_gains(real, weak, FPS, part="rest")
+    assert driven.max() > 1.5 and rest.max() <= 1.0 and (rest >= eq.MIN_GAIN).all()
