@@ -41,10 +41,16 @@ def synth_song(seconds, rate, seed):
     return (0.5 * (kick + hat + chord)).astype(np.float32)
 
 
-def _timed(rows, stage, fn, note=""):
-    start = time.perf_counter()
-    out = fn()
-    rows.append((stage, time.perf_counter() - start, note))
+def _timed(rows, stage, fn, note="", repeats=1):
+    """Run fn `repeats` times; the row keeps the fastest (a stage found by subtracting two
+    rows needs both free of a busy machine's noise)."""
+    best = None
+    for _ in range(max(1, repeats)):
+        start = time.perf_counter()
+        out = fn()
+        took = time.perf_counter() - start
+        best = took if best is None else min(best, took)
+    rows.append((stage, best, note))
     return out
 
 
@@ -131,10 +137,10 @@ def run(args):
             smoothing += " + equaliser"
         _timed(rows, "generate", lambda: generate_dance(runtime, duration, args.seed, segments, fps=args.fps,
                                                          foot_lock=False, beat_sync=False),
-               f"GP noise + generator + {smoothing}")
+               f"GP noise + generator + {smoothing}", repeats=3)
         dance = _timed(rows, "plant feet + beat sync",
                        lambda: generate_dance(runtime, duration, args.seed, segments, fps=args.fps, beats=beats),
-                       "the whole generate_dance again, minus the row above")
+                       "the whole generate_dance again, minus the row above (fastest of 3 each)", repeats=3)
         rows[-1] = (rows[-1][0], max(0.0, rows[-1][1] - rows[-2][1]), rows[-1][2])
         lengths = lifting.bone_lengths(lifting.DEFAULT_REST_JOINTS)
         _timed(rows, "lift", lambda: lifting.lift(dance.poses, lengths, args.fps), "2D -> 3D, feet locked")
