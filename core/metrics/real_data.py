@@ -51,10 +51,10 @@ def _cache_path(folder, fps, stride):
 
 def frontal_windows(joints, length=WINDOW, stride=32):
     """(T, 25, 3) Z-up joints -> (M, length, 25, 2) windows, each seen by an orthographic
-    camera in front of the dancer (the window's mean facing, core.data.body25.facing_yaw),
+    camera in front of the dancer (the window's mean facing, core.lift.views.dancer_facing),
     x to the viewer's right, y up; origin the window's first mid-hip, unit the trial's
     median 2D torso length."""
-    from ..data.body25 import facing_yaw
+    from ..lift.views import dancer_facing
     from ..skeleton import MID_HIP
 
     joints = np.asarray(joints, dtype=np.float64)
@@ -62,7 +62,7 @@ def frontal_windows(joints, length=WINDOW, stride=32):
     flat = []
     for start in starts:
         w = joints[start:start + length]
-        yaw = float(np.angle(np.exp(1j * facing_yaw(w)).mean()))
+        yaw = dancer_facing(w)
         c, s = np.cos(-yaw), np.sin(-yaw)
         x = c * w[..., 0] - s * w[..., 1]  # turned so the dancer faces -Y, the camera
         flat.append(np.stack([x, w[..., 2]], axis=-1))

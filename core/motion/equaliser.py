@@ -22,10 +22,13 @@ jitter: generated 2D lengths change 1.4-1.8 x as fast as real ones, and the shou
 head and feet shook at 4-6 Hz with 2-2.7 x real velocity power, most of the excess jerk).
 Gains are 1 at 0 Hz, so the mean pose and steady travel are unchanged.
 
-Fitting (`fit_gains`): the per-frequency ratio of real to generated amplitude of these
-signals' velocities (64-frame windows, length-weighted so each bone counts by how far its
-joint moves), clipped to [MIN_GAIN, MAX_GAIN] and to at most 1 from BOOST_LIMIT_HZ up
-(the rest curve: to [MIN_GAIN, 1], it only takes away). numpy only (runs in Blender)."""
+Fitting (`fit_gains`): the per-frequency ratio of real to generated velocity amplitude
+(64-frame windows) of what each curve draws, in the 2D picture the check scores: the
+mid-hip's path and the DRIVEN joints' bone vectors for the first curve, every bone vector
+for the second (real mocap's 2D angles swing where a bone points at the camera while the
+joint hardly moves, so a fit on the angles themselves passed the generated 4-6 Hz shake);
+clipped to [MIN_GAIN, MAX_GAIN] and to at most 1 from BOOST_LIMIT_HZ up (the rest curve:
+to [MIN_GAIN, 1], it only takes away). numpy only (runs in Blender)."""
 
 import numpy as np
 
@@ -137,17 +140,17 @@ def equalise(poses, frame_styles, taps, rest_taps=None):
 
 
 def _signals(window, part):
-    """(T, C) signals of one (T, 25, 2) window that the `part` curve filters, each angle
-    times its bone's mean length (so it counts by how far its joint moves)."""
+    """(T, C) signals of one (T, 25, 2) window whose spectrum fits the `part` curve: the 2D
+    bone vectors its angles (and, for "rest", lengths) draw; "driven" also the mid-hip path."""
     joints = DRIVEN if part == "driven" else BONES
     bones = (window[:, list(joints)] - window[:, [PARENT[j] for j in joints]]).reshape(len(window), -1)
     return np.concatenate([window[:, MID_HIP], bones], axis=1) if part == "driven" else bones
 
 
 def signal_spectrum(windows, fps, part="driven"):
-    """(frequencies, mean velocity power) of the signals the `part` curve ("driven": the
-    mid-hip's path and the DRIVEN angles; "rest": every bone length and the other angles)
-    filters in (M, T, 25, 2) windows; Hann window, mean removed."""
+    """(frequencies, mean velocity power) of the `part` curve's fitting signals (`_signals`:
+    "driven": the mid-hip's path and the DRIVEN joints' bone vectors; "rest": every bone
+    vector) in (M, T, 25, 2) windows; Hann window, mean removed."""
     rows = [_signals(window, part) for window in np.asarray(windows, dtype=np.float64)]
     return velocity_spectrum(np.stack(rows)[..., None], fps)
 

@@ -108,10 +108,11 @@ class GeneratorRuntime:
         if filter_meta:
             shapes["output_filter.taps"] = (len(self.style_names), int(filter_meta["taps"]))
         equaliser_meta = meta.get("equaliser")
+        has_rest_curve = bool(equaliser_meta) and "rest" in equaliser_meta.get("parts", ())
         if equaliser_meta:
             shapes["equaliser.taps"] = (len(self.style_names), int(equaliser_meta["taps"]))
-            if "rest" in equaliser_meta.get("parts", ()):
-                shapes["equaliser.rest_taps"] = shapes["equaliser.taps"]
+        if has_rest_curve:
+            shapes["equaliser.rest_taps"] = shapes["equaliser.taps"]
         check_shapes(path, arrays, shapes)
         self.p = {k: np.asarray(v, dtype=np.float32) for k, v in arrays.items()}
         # the fixed low-pass the model was trained through (core.motion.output_filter), or None
@@ -119,7 +120,7 @@ class GeneratorRuntime:
         # the joint-angle band gains fitted to this model's dances (core.motion.equaliser), or None
         self.equaliser_taps = self.p.get("equaliser.taps") if equaliser_meta else None
         # its cut-only curve for the other angles and the bone lengths (later fits), or None
-        self.equaliser_rest_taps = self.p.get("equaliser.rest_taps") if self.equaliser_taps is not None else None
+        self.equaliser_rest_taps = self.p.get("equaliser.rest_taps") if has_rest_curve else None
         self.plan = generator_plan(self.width)
         self._partitions = {v: LEVELS[v].partitions() for v in (1, 3, 11, 25)}
         self._prepare()
