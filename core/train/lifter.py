@@ -13,10 +13,15 @@ error against its true length + its spread over the window's frames); + `--symme
 x |left - right| of mirrored bones; + `--velocity-weight` x the error of the frame-to-frame
 motion (against jitter and depth flips). Every random draw comes from (seed, epoch), so a
 resumed run continues exactly; a checkpoint and an exported RUN/lifter.npz are written
-after every epoch, and RUN/log.jsonl holds the losses and the held-out MPJPE (mm)."""
+after every epoch, and RUN/log.jsonl holds the losses and the held-out MPJPE (mm).
+
+`--init OTHER_RUN/checkpoint.pt` fine-tunes another run's network with this run's schedule
+(a fresh optimizer); a wider `--channels` widens it first without changing what it computes
+(widen_state), so a wider lifter starts from a trained one instead of from scratch."""
 
 import json
 import os
+import pickle
 import sys
 import time
 
@@ -37,7 +42,7 @@ BN_EPS = 1e-5
 VAL_WINDOWS = 192
 SETTINGS = ("seed", "channels", "filter_widths", "dropout", "batch", "frames", "steps_per_epoch", "lr",
             "final_lr", "epochs", "bone_weight", "symmetry_weight", "velocity_weight", "max_yaw", "noise",
-            "data", "fps")
+            "data", "fps", "init")
 RESUME_MAY_CHANGE = ("epochs",)  # a longer run: the learning rate then decays over the new count
 
 
@@ -77,6 +82,9 @@ def add_train_parser(sub):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
+    p.add_argument("--init", default=None,
+                   help="start from the network of another run's checkpoint.pt (same --channels and "
+                        "--filter-widths), with a fresh optimizer and this run's learning-rate schedule: a fine-tune")
     p.add_argument("--resume", action="store_true",
                    help="continue from RUN/checkpoint.pt (with the same settings; --epochs may grow, the learning "
                         "rate then decays over the new count)")
@@ -330,13 +338,72 @@ class LifterTrainer:
         self.epoch = int(state["epoch"])
 
 
+def init_network(trainer, path, torch):
+    """Load the network (not the optimizer or epoch) of another run's checkpoint into
+    `trainer`; a narrower source network is widened to this run's --channels first
+    (widen_state: the same function, more channels to learn with)."""
+    if not os.path.isfile(path):
+        raise DanceError(f"--init: {path} is not a file; give a run folder's {CHECKPOINT}")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+        source = state["config"]
+    except (OSError, RuntimeError, KeyError, TypeError, ValueError, pickle.UnpicklingError) as exc:
+        raise DanceError(f"--init: {path} is not a lifter run's {CHECKPOINT} (torch could not read it: "
+                         f"{type(exc).__name__}); give RUN/{CHECKPOINT} of a `train lifter` run") from None
+    if list(source["filter_widths"]) != list(trainer.config["filter_widths"]):
+        raise DanceError(f"--init: {path} has filter widths {source['filter_widths']}, this run "
+                         f"{trainer.config['filter_widths']}: pass the same --filter-widths")
+    if source["channels"] > trainer.config["channels"]:
+        raise DanceError(f"--init: {path} has {source['channels']} channels, more than this run's "
+                         f"{trainer.config['channels']}: pass --channels {source['channels']} or more")
+    model_state = state["model"]
+    if source["channels"] < trainer.config["channels"]:
+        rng = np.random.default_rng([trainer.config["seed"], 7])
+        model_state = widen_state(model_state, trainer.config["channels"], rng, torch)
+    trainer.model.load_state_dict(model_state)
+
+
+def widen_state(state, channels, rng, torch, jitter=1e-3):
+    """Net2WiderNet (Chen et al. 2016) for make_model's network: every layer's channels
+    grow to `channels`, each new channel a copy of a random old one; the layers that read
+    a copied channel share its weight among the copies, so the widened network computes
+    the same function (exactly, in eval mode) and dropout then breaks the copies apart.
+    `jitter` (relative) adds a little noise to the copies' incoming weights."""
+    old = state["expand.weight"].shape[0]
+    source = np.concatenate([np.arange(old), rng.integers(0, old, channels - old)])
+    counts = torch.from_numpy(np.bincount(source, minlength=old)[source].astype(np.float32))
+    index = torch.from_numpy(source)
+    out = {}
+    for name, value in state.items():
+        layer, _, part = name.rpartition(".")
+        if part == "num_batches_tracked":
+            out[name] = value
+            continue
+        v = value
+        if layer.startswith("shrink"):
+            if part == "weight":
+                v = v[:, index] / counts[None, :, None]
+            out[name] = v
+            continue
+        v = v[index]  # output channels (conv weight rows, batch-norm vectors)
+        if part == "weight" and v.dim() == 3:
+            if not layer.startswith("expand"):
+                v = v[:, index] / counts[None, :, None]
+            noise = torch.from_numpy(rng.normal(size=tuple(v.shape)).astype(np.float32))
+            copied = torch.from_numpy(np.arange(channels) >= old)[:, None, None]
+            v = v + jitter * v.abs().mean() * noise * copied
+        out[name] = v
+    return out
+
+
 def _config(args):
     return {"seed": args.seed, "channels": args.channels, "filter_widths": list(parse_widths(args.filter_widths)),
             "dropout": args.dropout, "batch": args.batch, "frames": args.frames,
             "steps_per_epoch": args.steps_per_epoch, "lr": args.lr, "final_lr": args.final_lr, "epochs": args.epochs,
             "bone_weight": args.bone_weight, "symmetry_weight": args.symmetry_weight,
             "velocity_weight": args.velocity_weight, "max_yaw": args.max_yaw, "noise": args.noise,
-            "data": os.path.abspath(args.data), "fps": LIFTER_FPS}
+            "data": os.path.abspath(args.data), "fps": LIFTER_FPS,
+            "init": os.path.abspath(args.init) if args.init else None}
 
 
 def _check(config):
@@ -369,6 +436,7 @@ def run(args):
         if not os.path.isfile(ckpt_path):
             raise DanceError(f"--resume: {args.out} holds no {CHECKPOINT} to continue")
         state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+        state["config"].setdefault("init", None)  # runs from before --init existed
         changed = sorted(k for k in SETTINGS if k not in RESUME_MAY_CHANGE and state["config"].get(k) != config.get(k))
         if changed:
             raise DanceError(f"--resume with different settings than the run in {args.out}: {', '.join(changed)}")
@@ -376,6 +444,9 @@ def run(args):
         if state["config"]["epochs"] != config["epochs"]:
             log(f"resuming at epoch {trainer.epoch} with --epochs {config['epochs']} (was {state['config']['epochs']}): "
                 f"learning rate {trainer.lr_at(trainer.epoch):.2e} decaying to {config['final_lr']:.0e}")
+    elif args.init:
+        init_network(trainer, args.init, torch)
+        log(f"fine-tuning the network of {args.init}")
     with open(os.path.join(args.out, "config.json"), "w") as f:
         json.dump(config, f, indent=2)
     train_idx, val_idx = mocap.split("train"), mocap.split("val")

@@ -30,7 +30,7 @@ def test_shipped_lifter_is_the_default_and_small():
     assert lifter.meta["kind"] == "lifter" and lifter.fps == 24.0
     assert 27 <= lifter.receptive_field <= 243
     params = sum(w.size for w in lifter.w.values())
-    assert params < 1_500_000
+    assert params < 4_000_000  # 13 MB as float32 in the extension; its speed is benchmarked (eval_lifting --bench)
     poses = project(synthetic_dance(n=60, seed=4))
     default = lift(poses, LENGTHS, FPS).joints
     explicit = lift(poses, LENGTHS, FPS, LiftOptions(method="learned", weights=DEFAULT_LIFTER)).joints

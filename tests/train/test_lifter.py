@@ -128,3 +128,66 @@ def test_command_is_registered_and_refuses_bad_settings(tmp_path, mocap, monkeyp
         tl.run(command("--resume", channels="8"))
     assert tl.run(command("--resume", epochs="2")) == 0  # a longer run continues
     assert learned.load_lifter(os.path.join(run_dir, "lifter.npz")).meta["epoch"] == 2
+
+
+def test_widened_network_computes_the_same_and_its_copies_then_learn_apart():
+    torch.manual_seed(0)
+    narrow = tl.make_model(16, (3, 3, 3), dropout=0.1)
+    _random_batch_norm(narrow)
+    narrow.eval()
+    wide = tl.make_model(40, (3, 3, 3), dropout=0.1)
+    wide.load_state_dict(tl.widen_state(narrow.state_dict(), 40, np.random.default_rng(0), torch))
+    wide.eval()
+    x = torch.from_numpy(np.random.default_rng(1).normal(size=(3, 40, learned.IN_CHANNELS)).astype(np.float32))
+    with torch.no_grad():
+        assert torch.allclose(wide(x), narrow(x), atol=1e-3 * float(narrow(x).abs().mean()))
+    # a few training steps: dropout gives the copies of a channel different gradients
+    wide.train()
+    opt = torch.optim.Adam(wide.parameters(), lr=1e-2)
+    for _ in range(3):
+        loss = wide(x).square().mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    w = wide.expand.weight.detach()
+    copies = np.arange(16, 40)
+    assert not torch.allclose(w[copies], w[torch.from_numpy(np.arange(16))].repeat(2, 1, 1)[:24], atol=1e-4)
+
+
+def test_init_fine_tunes_another_runs_network_and_refuses_one_that_does_not_fit(tmp_path, mocap, monkeypatch):
+    parser = argparse.ArgumentParser()
+    train_cli.add_parser(parser.add_subparsers(dest="command"))
+    monkeypatch.setattr(tl, "load_mocap", lambda *a, **k: mocap)
+
+    def command(out, *extra, channels="16", widths="3,3"):
+        return parser.parse_args(["train", "lifter", "--data", "fixture", "--out", str(tmp_path / out),
+                                  "--channels", channels, "--filter-widths", widths, "--batch", "2", "--frames", "4",
+                                  "--steps-per-epoch", "2", "--epochs", "1", *extra])
+
+    assert tl.run(command("source")) == 0
+    source = str(tmp_path / "source" / tl.CHECKPOINT)
+    loaded = []  # the network each fine-tune starts from
+    real_init = tl.init_network
+
+    def init_and_record(trainer, path, t):
+        real_init(trainer, path, t)
+        loaded.append({k: v.clone() for k, v in trainer.model.state_dict().items()})
+
+    monkeypatch.setattr(tl, "init_network", init_and_record)
+    assert tl.run(command("same", "--init", source)) == 0
+    assert tl.run(command("wider", "--init", source, channels="24")) == 0
+    src = torch.load(source, weights_only=True)["model"]
+    assert torch.equal(loaded[0]["expand.weight"], src["expand.weight"])  # the source's network, not a new one
+    assert loaded[1]["expand.weight"].shape[0] == 24
+    assert torch.allclose(loaded[1]["expand.weight"][:16], src["expand.weight"])
+    monkeypatch.setattr(tl, "init_network", real_init)
+    with pytest.raises(DanceError, match="filter widths"):
+        tl.run(command("w", "--init", source, widths="3,3,3"))
+    with pytest.raises(DanceError, match="16 channels, more than this run's 8"):
+        tl.run(command("n", "--init", source, channels="8"))
+    with pytest.raises(DanceError, match="not a file"):
+        tl.run(command("m", "--init", str(tmp_path / "nothing.pt")))
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a checkpoint")
+    with pytest.raises(DanceError, match="not a lifter run's checkpoint.pt"):
+        tl.run(command("j", "--init", str(junk)))
