@@ -83,8 +83,8 @@ def add_train_parser(sub):
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--init", default=None,
-                   help="start from the network of another run's checkpoint.pt (same --channels and "
-                        "--filter-widths), with a fresh optimizer and this run's learning-rate schedule: a fine-tune")
+                   help="start from the network of another run's checkpoint.pt (same --filter-widths; a larger "
+                        "--channels widens it first), with a fresh optimizer and this run's learning-rate schedule")
     p.add_argument("--resume", action="store_true",
                    help="continue from RUN/checkpoint.pt (with the same settings; --epochs may grow, the learning "
                         "rate then decays over the new count)")
@@ -367,8 +367,9 @@ def widen_state(state, channels, rng, torch, jitter=1e-3):
     """Net2WiderNet (Chen et al. 2016) for make_model's network: every layer's channels
     grow to `channels`, each new channel a copy of a random old one; the layers that read
     a copied channel share its weight among the copies, so the widened network computes
-    the same function (exactly, in eval mode) and dropout then breaks the copies apart.
-    `jitter` (relative) adds a little noise to the copies' incoming weights."""
+    the same function (in eval mode; exactly with jitter 0) and dropout then breaks the
+    copies apart. `jitter` (relative to a layer's mean |weight|) perturbs the copies'
+    incoming weights a little."""
     old = state["expand.weight"].shape[0]
     source = np.concatenate([np.arange(old), rng.integers(0, old, channels - old)])
     counts = torch.from_numpy(np.bincount(source, minlength=old)[source].astype(np.float32))
