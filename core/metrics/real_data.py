@@ -49,25 +49,31 @@ def _cache_path(folder, fps, stride):
     return os.path.join(CACHE_DIR, f"real_cmu_{digest}.npz")
 
 
-def frontal_windows(joints, length=WINDOW, stride=32):
-    """(T, 25, 3) Z-up joints -> (M, length, 25, 2) windows, each seen by an orthographic
+def cut_3d(joints, length=WINDOW, stride=32):
+    """(T, 25, 3) joints -> (M, length, 25, 3) windows every `stride` frames."""
+    starts = range(0, len(joints) - length + 1, stride)
+    if not len(starts):
+        return np.zeros((0, length) + np.shape(joints)[1:])
+    return np.stack([joints[s:s + length] for s in starts])
+
+
+def frontal_windows(windows3d):
+    """(M, T, 25, 3) Z-up windows of one trial -> (M, T, 25, 2), each seen by an orthographic
     camera in front of the dancer (the window's mean facing, core.lift.views.dancer_facing),
     x to the viewer's right, y up; origin the window's first mid-hip, unit the trial's
     median 2D torso length."""
     from ..lift.views import dancer_facing
     from ..skeleton import MID_HIP
 
-    joints = np.asarray(joints, dtype=np.float64)
-    starts = range(0, len(joints) - length + 1, stride)
+    windows3d = np.asarray(windows3d, dtype=np.float64)
+    if not len(windows3d):
+        return np.zeros(windows3d.shape[:-1] + (2,))
     flat = []
-    for start in starts:
-        w = joints[start:start + length]
+    for w in windows3d:
         yaw = dancer_facing(w)
         c, s = np.cos(-yaw), np.sin(-yaw)
         x = c * w[..., 0] - s * w[..., 1]  # turned so the dancer faces -Y, the camera
         flat.append(np.stack([x, w[..., 2]], axis=-1))
-    if not flat:
-        return np.zeros((0, length, 25, 2))
     flat = np.stack(flat)
     torso = np.median(np.linalg.norm(flat[:, :, 1] - flat[:, :, MID_HIP], axis=-1))
     return (flat - flat[:, :1, MID_HIP:MID_HIP + 1]) / max(float(torso), 1e-9)
@@ -92,9 +98,8 @@ def load_mocap_folder(folder, fps, stride=32, progress=print):
         progress(f"real data: {trial} ({style}) {k + 1}/{len(trials)}")
         joints, _, _ = repair_glitches(body25.to_body25(asf_amc.load_asf_amc(asf, amc, capture_fps)), capture_fps)
         joints = resample(joints, capture_fps, fps)
-        w2 = frontal_windows(joints, WINDOW, stride)
-        starts = range(0, len(joints) - WINDOW + 1, stride)
-        w3 = np.stack([joints[s:s + WINDOW] for s in starts]) if len(w2) else np.zeros((0, WINDOW, 25, 3))
+        w3 = cut_3d(joints, WINDOW, stride)
+        w2 = frontal_windows(w3)
         parts["windows"].append(w2)
         parts["joints3d"].append(w3)
         parts["styles"].append(np.full(len(w2), style_names.index(style)))

@@ -374,6 +374,7 @@ def widen_state(state, channels, rng, torch, jitter=1e-3):
     source = np.concatenate([np.arange(old), rng.integers(0, old, channels - old)])
     counts = torch.from_numpy(np.bincount(source, minlength=old)[source].astype(np.float32))
     index = torch.from_numpy(source)
+    copied = torch.from_numpy(np.arange(channels) >= old)[:, None, None]  # the new channels' rows
     out = {}
     for name, value in state.items():
         layer, _, part = name.rpartition(".")
@@ -391,7 +392,6 @@ def widen_state(state, channels, rng, torch, jitter=1e-3):
             if not layer.startswith("expand"):
                 v = v[:, index] / counts[None, :, None]
             noise = torch.from_numpy(rng.normal(size=tuple(v.shape)).astype(np.float32))
-            copied = torch.from_numpy(np.arange(channels) >= old)[:, None, None]
             v = v + jitter * v.abs().mean() * noise * copied
         out[name] = v
     return out
