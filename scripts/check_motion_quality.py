@@ -8,7 +8,8 @@ Each generator dances `--seeds` seeds x every style x `--seconds` s to a synthet
 song (the same song for all, through core.motion.generate like `python -m core generate`,
 beat sync included unless `--beat-sync off`);
 its 64-frame windows (stride 32) are compared with the frontal 2D windows of the held-out
-trials; the classifiers and the kinetic-FID floor use the training trials. Prints one
+trials (the ones the generator's own training run held out, from its metadata); the
+classifiers and the kinetic-FID floor use the training trials. Prints one
 markdown table per generator."""
 
 import argparse
@@ -24,7 +25,7 @@ sys.path.insert(0, ROOT)
 
 from core.metrics import quality  # noqa: E402
 from core.metrics.normalise import windows as cut_windows  # noqa: E402
-from core.metrics.real_data import gan_validation_groups, load_mocap_folder, select_groups  # noqa: E402
+from core.metrics.real_data import gan_validation_groups, load_mocap_folder, select_groups, training_split  # noqa: E402
 from core.motion.generate import generate_dance  # noqa: E402
 from core.motion.runtime import GeneratorRuntime  # noqa: E402
 from core.music.timeline import single_style  # noqa: E402
@@ -71,6 +72,9 @@ def main(argv=None):
     ap.add_argument("--reference", choices=["val", "train", "both"], default="both",
                     help="real trials the motion statistics compare with: the held-out ones (val), the training "
                          "ones, or a table for each (default)")
+    ap.add_argument("--split", choices=("auto", "matched", "random"), default="auto",
+                    help="which trials are held out: the ones each generator's training run held out (auto, "
+                         "from its metadata), or those of the given split rule")
     ap.add_argument("--json", default=None, help="also write the reports here")
     ap.add_argument("--sheet", default=None, help="also write a skeleton contact sheet PNG (real training-trial and "
                     "generated windows per style) of the first --weights")
@@ -83,13 +87,14 @@ def main(argv=None):
         args.no_stgcn = True
     started = time.time()
     real = load_mocap_folder(args.data, FPS, stride=32, progress=lambda text: None)
-    held_out = gan_validation_groups(args.data)
-    train, val = select_groups(real, held_out, keep=False), select_groups(real, held_out, keep=True)
     names = list(real["style_names"])
-    print(f"real: {len(train['windows'])} training-trial windows, {len(val['windows'])} held-out "
-          f"({', '.join(sorted(held_out))})", file=sys.stderr)
     reports = {}
     for weights in args.weights:
+        rule = args.split if args.split != "auto" else training_split(GeneratorRuntime.load(weights).meta)
+        held_out = gan_validation_groups(args.data, split_rule=rule)
+        train, val = select_groups(real, held_out, keep=False), select_groups(real, held_out, keep=True)
+        print(f"{os.path.basename(weights)}: {rule} split, real: {len(train['windows'])} training-trial windows, "
+              f"{len(val['windows'])} held-out ({', '.join(sorted(held_out))})", file=sys.stderr)
         gen = generated_windows(weights, names, args.seeds, args.seconds, foot_lock=not args.no_foot_lock,
                                 beat_sync=args.beat_sync == "on")
         if args.sheet and weights == args.weights[0]:

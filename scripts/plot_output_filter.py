@@ -17,6 +17,7 @@ sys.path.insert(0, ROOT)
 
 from core.data.dataset import build_motion_windows  # noqa: E402
 from core.errors import DanceError  # noqa: E402
+from core.metrics.real_data import training_split  # noqa: E402
 from core.motion.output_filter import amplitude_response, velocity_spectrum  # noqa: E402
 from core.motion.runtime import GeneratorRuntime  # noqa: E402
 from core.paths import DEFAULT_GENERATOR  # noqa: E402
@@ -37,7 +38,7 @@ def main(argv=None):
         raise DanceError(f"{args.weights} has no output filter (it was trained without --output-filter)")
     fps = runtime.fps
     train = build_motion_windows(args.data, split="train", fps=fps, seed=0, stride=16, yaws=FRONT_YAWS,
-                                 cache_dir=args.cache)
+                                 split_rule=training_split(runtime.meta), cache_dir=args.cache)
     import matplotlib
 
     matplotlib.use("Agg")

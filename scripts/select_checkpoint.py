@@ -65,7 +65,7 @@ def real_windows(run_dir, split):
     config = json.load(open(os.path.join(run_dir, "config.json")))
     return build_motion_windows(config["data"], split=split, fps=config["fps"], normalisation=config["normalisation"],
                                 seed=config["seed"], stride=config["stride"], yaws=tuple(config.get("yaws", (0,))),
-                                cache_dir=os.path.join(ROOT, "runs", "cache"))
+                                split_rule=config.get("split", "random"), cache_dir=os.path.join(ROOT, "runs", "cache"))
 
 
 def real_features(val):

@@ -7,9 +7,9 @@ import os
 import numpy as np
 import pytest
 import soundfile
-from core.cli.main import main
 from support import STANDING
 
+from core.cli.main import main
 from core.metrics.lifting_error import project_to_body_units
 
 FPS = 24.0
@@ -131,3 +131,22 @@ def test_reference_val_needs_the_cmu_folder(setup, capsys):
                  "--no-learned", "--reference", "val", "--out", str(setup / "r4")])
     assert code == 2
     assert "--reference all" in capsys.readouterr().err
+
+
+def test_held_out_trials_are_those_of_the_split_the_generator_was_trained_on(tmp_path):
+    from argparse import Namespace
+
+    from core.cli.evaluate import split_rule_of
+    from core.motion.runtime import KIND, SUPPORTED_VERSIONS
+    from core.paths import DEFAULT_GENERATOR
+    from core.weights import load_weights, save_weights
+
+    arrays, meta = load_weights(DEFAULT_GENERATOR, KIND, SUPPORTED_VERSIONS)
+    matched = tmp_path / "matched.npz"
+    save_weights(str(matched), arrays, dict(meta, training=dict(meta.get("training", {}), split="matched")))
+    older = tmp_path / "older.npz"
+    save_weights(str(older), arrays, dict(meta, training={"seed": 0}))
+    assert split_rule_of(Namespace(split="auto", weights=str(matched))) == "matched"
+    assert split_rule_of(Namespace(split="auto", weights=str(older))) == "random"  # before the rule was recorded
+    assert split_rule_of(Namespace(split="random", weights=str(matched))) == "random"  # asked for
+    assert split_rule_of(Namespace(split="auto", weights=None)) == "matched"  # --generated: the trainer's default

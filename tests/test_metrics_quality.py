@@ -96,3 +96,13 @@ def test_the_skating_ratio_comes_with_its_contact_frame_count():
     mine = gen["windows"][gen["styles"] == 0]
     assert row["contact_frames_generated"] == sum(foot_skating_2d(w, FPS)["contact_frames"] for w in mine)
     assert f"[{row['contact_frames_generated']} fr]" in format_report(report)
+
+
+def test_kinetic_fid_over_its_floor_is_steady_across_subsample_draws():
+    """Real dances posing as generated ones score about 1 x the floor, and the median over
+    the draws barely moves with the draws' seed; one draw moves several times more."""
+    ref, other, gen = dataset(8, 0)["windows"], dataset(48, 1)["windows"], dataset(48, 2)["windows"]
+    many = [style_row(other, ref, gen, FPS, seed=s)["kinetic_fid_over_floor"] for s in range(0, 80, 10)]
+    one = [style_row(other, ref, gen, FPS, seed=s, draws=1)["kinetic_fid_over_floor"] for s in range(0, 80, 10)]
+    assert 0.9 < min(many) and max(many) < 1.1
+    assert np.ptp(many) < 0.5 * np.ptp(one)

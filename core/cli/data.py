@@ -7,7 +7,7 @@ import json
 import os
 import time
 
-from ..data.dataset import DEFAULT_YAWS, build_motion_windows, default_log
+from ..data.dataset import DEFAULT_YAWS, SPLIT_RULES, build_motion_windows, default_log
 from ..data.normalise import METHODS
 
 
@@ -24,6 +24,9 @@ def add_parser(sub):
     parser.add_argument("--scarce-stride", type=int, default=16)
     parser.add_argument("--yaws", type=float, nargs="+", default=list(DEFAULT_YAWS), help="camera yaws in degrees")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--split", choices=SPLIT_RULES, default="matched",
+                        help="which whole clips are held out (core.data.dataset; default %(default)s, the GAN "
+                             "trainer's)")
     parser.add_argument("--skating-windows", type=int, default=2000,
                         help="windows per style for the foot-skating ratio (seeded subset; default %(default)s)")
     parser.add_argument("--json", help="write the statistics to this JSON file")
@@ -37,7 +40,7 @@ def run(args):
     data = build_motion_windows(args.data, styles=args.styles, fps=args.fps, window=args.window,
                                 normalisation=args.normalisation, seed=args.seed, split="all",
                                 stride=args.stride, scarce_stride=args.scarce_stride, yaws=args.yaws,
-                                cache_dir=args.cache, log=default_log)
+                                split_rule=args.split, cache_dir=args.cache, log=default_log)
     report = {"windows": len(data), "normalisation": data.normalisation, "fps": data.fps,
               "seconds": round(time.time() - started, 2), "styles": {}, "val_clips": data.info["val_clips"],
               "strides": data.info["strides"], "glitch_repairs": data.info.get("glitch_repairs", {}),

@@ -29,6 +29,10 @@ def add_parser(sub):
                         "trained on), with its training trials, or with all; the other trials train the classifiers "
                         "and give the numbers reported beside. auto (default): val for a CMU folder, all for a "
                         "windows .npz (it has no trial split)")
+    p.add_argument("--split", choices=["auto", "matched", "random"], default="auto",
+                   help="with --reference val/train: the split rule whose held-out trials are meant (core.data."
+                        "dataset.SPLIT_RULES). auto (default): the one --weights was trained with (its metadata); "
+                        "with --generated, the trainer's default, matched")
     p.add_argument("--out", default=DEFAULT_OUT, help=f"report folder (default {DEFAULT_OUT})")
     p.add_argument("--fps", type=float, default=24.0, help="frame rate all sequences are compared at")
     p.add_argument("--repeats", type=int, default=5, help="times the ST-GCN feature classifier is trained (paper: 50)")
@@ -106,8 +110,9 @@ def generate_dances(args, style_names, folder, progress=print):
     return paths
 
 
-def reference_split(real, source, reference):
-    """(reference windows, the other trials or None) for --reference."""
+def reference_split(real, source, reference, split_rule="matched"):
+    """(reference windows, the other trials or None) for --reference; the held-out trials
+    are those of `split_rule`."""
     from ..metrics.real_data import gan_validation_groups, select_groups
 
     if reference == "auto":
@@ -117,7 +122,7 @@ def reference_split(real, source, reference):
     if not os.path.isdir(source):
         raise DanceError(f"--reference {reference} needs --real to be the CMU folder the generator was trained on "
                          f"(to know its held-out trials); {source} is a file: pass --reference all")
-    held_out = gan_validation_groups(source)
+    held_out = gan_validation_groups(source, split_rule=split_rule)
     val, train = select_groups(real, held_out, keep=True), select_groups(real, held_out, keep=False)
     if not len(val["windows"]) or not len(train["windows"]):
         raise DanceError(f"{source}: the held-out trials ({', '.join(sorted(held_out))}) leave no real windows on one "
@@ -125,6 +130,18 @@ def reference_split(real, source, reference):
     print(f"reference: {'held-out' if reference == 'val' else 'training'} trials ({len(val['windows'])} held-out, "
           f"{len(train['windows'])} training windows)")
     return (val, train) if reference == "val" else (train, val)
+
+
+def split_rule_of(args):
+    """--split, with auto resolved: the rule --weights was trained with, else the trainer's default."""
+    from ..metrics.real_data import training_split
+    from .generate import load_generator
+
+    if args.split != "auto":
+        return args.split
+    if args.weights:
+        return training_split(load_generator(args.weights).meta)
+    return "matched"
 
 
 def run(args):
@@ -143,7 +160,7 @@ def run(args):
     start = time.time()
     real = load_real(args.real, args.fps)
     print(f"real data: {len(real['windows'])} windows ({', '.join(real['style_names'])}) in {time.time() - start:.0f} s")
-    real, training_trials = reference_split(real, args.real, args.reference)
+    real, training_trials = reference_split(real, args.real, args.reference, split_rule_of(args))
     generated = args.generated
     if args.weights:
         generated = os.path.join(args.out, "generated")

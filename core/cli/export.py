@@ -21,7 +21,7 @@ def run(args):
     from ..motion.models import Generator, architecture_of, filter_taps_of
     from ..train.average import average_states, recalibrate_generator
     from ..train.export import export_generator, filter_description
-    from ..train.gan import load_checkpoint
+    from ..train.gan import SETTINGS_BEFORE_THEY_EXISTED, load_checkpoint
 
     if not args.out.endswith(".npz"):
         raise DanceError(f"--out must end in .npz: {args.out}")
@@ -46,6 +46,8 @@ def run(args):
     epochs = sorted(int(s["epoch"]) for s in states)
     extra = {"trained": True, "epochs": epochs[-1], "training": {k: config[k] for k in
              ("seed", "batch_size", "windows_per_epoch", "stride") if k in config}}
+    # which trials it never saw: evaluations and the equaliser's fit read this
+    extra["training"]["split"] = config.get("split", SETTINGS_BEFORE_THEY_EXISTED["split"])
     if len(states) > 1:
         extra["averaged_epochs"] = epochs
     if len(states) > 1 or args.recalibrate:

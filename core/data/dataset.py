@@ -22,11 +22,13 @@ import sys
 import time
 import zlib
 from dataclasses import dataclass, field, replace
+from functools import partial
 
 import numpy as np
 
 from ..atomic import write_atomically
 from ..errors import DanceError
+from ..skeleton import MID_HIP, NECK
 from . import cmu
 from .asf_amc import load_asf_amc, parse_asf
 from .body25 import facing_yaw, to_body25
@@ -38,10 +40,11 @@ from .openpose import ORIGINAL_FPS, find_original_clips, load_clip
 from .repair import repair_glitches
 from .resample import resample
 
-CACHE_VERSION = 3
+CACHE_VERSION = 4  # 4: the matched split rule
 DEFAULT_YAWS = (0.0, 25.0, -25.0, 50.0, -50.0, 90.0, -90.0, 180.0)  # degrees from the dancer's facing
 MIN_JOINTS_IN_FRAME = 8  # 2D frames with fewer detected joints split a clip
 SPLITS = ("train", "val", "all")
+SPLIT_RULES = ("matched", "random")
 
 
 @dataclass
@@ -236,13 +239,90 @@ def _split_groups(group_frames, val_fraction, seed):
     return val
 
 
+def _window_speeds(points, window):
+    """Mean joint speed of `points` (T, 25, 2 or 3) over each `window`-frame stretch (half
+    overlapping), in the piece's median torso lengths (neck to mid-hip) per frame, as a
+    camera in front of the dancer sees it: 3D stretches are turned to face the camera by
+    their mean facing and their depth dropped, as the motion-quality check sees real trials."""
+    points = np.asarray(points, dtype=np.float64)
+    step = max(1, window // 2)
+    starts = range(0, max(1, len(points) - window + 1), step)
+    stretches = [points[a:a + window] for a in starts]
+    if points.shape[-1] == 3:
+        flat = []
+        for w in stretches:
+            yaw = float(np.angle(np.exp(1j * facing_yaw(w)).mean()))
+            c, s = np.cos(-yaw), np.sin(-yaw)
+            flat.append(np.stack([c * w[..., 0] - s * w[..., 1], w[..., 2]], axis=-1))
+        stretches = flat
+    every = np.concatenate(stretches)
+    torso = float(np.median(np.linalg.norm(every[:, NECK] - every[:, MID_HIP], axis=-1)))
+    return [float(np.linalg.norm(np.diff(w, axis=0), axis=-1).mean()) / max(torso, 1e-9) for w in stretches]
+
+
+def _speed_mismatch(held, kept):
+    """How unlike two samples of window speeds are: their Wasserstein-1 distance over the
+    kept sample's mean, plus |log| of the ratio of their means (W1 alone lets a mostly slow
+    set with one fast clip pass for a typical one)."""
+    from scipy.stats import wasserstein_distance
+
+    mean_kept = max(float(np.mean(kept)), 1e-12)
+    return (wasserstein_distance(held, kept) / mean_kept
+            + abs(float(np.log(max(float(np.mean(held)), 1e-12) / mean_kept))))
+
+
+def _held_out_score(held, frames, speeds, target):
+    """Sort key of a held-out set of groups: speed mismatch, then distance from the target
+    share, then the names."""
+    samples = [[v for g in sorted(frames) if (g in held) == side for v in speeds[g]] for side in (True, False)]
+    return _speed_mismatch(*samples), abs(sum(frames[g] for g in held) - target), held
+
+
+def _matched_split(group_frames, group_speeds, val_fraction):
+    """{group: is_val}. `group_frames`: {style: {group: frames}}; `group_speeds`: {style:
+    {group: [window speeds]}} (_window_speeds). Per style, the whole groups to hold out are
+    the ones, among all sets holding 0.75-1.5 x `val_fraction` of the style's frames (at
+    least one group on each side), whose window speeds are distributed most like the
+    remaining groups' (_speed_mismatch): a held-out set that moves like the training set,
+    so "generated moves at 1.0 x held-out real" means "at the speed it was trained on".
+    Exhaustive up to 16 groups, greedy beyond; ties go to the share nearest `val_fraction`."""
+    from itertools import combinations
+
+    val = {}
+    for style in sorted(group_frames):
+        frames, speeds = group_frames[style], group_speeds[style]
+        groups = sorted(frames)
+        target = val_fraction * sum(frames.values())
+        chosen = ()
+        if len(groups) >= 2 and val_fraction > 0:
+            score = partial(_held_out_score, frames=frames, speeds=speeds, target=target)
+            if len(groups) <= 16:
+                options = [c for k in range(1, len(groups)) for c in combinations(groups, k)
+                           if 0.75 * target <= sum(frames[g] for g in c) <= 1.5 * target]
+            else:
+                held = ()
+                while sum(frames[g] for g in held) < 0.75 * target and len(held) < len(groups) - 1:
+                    held = min((tuple(sorted(held + (g,))) for g in groups if g not in held), key=score)
+                options = [held]
+            if not options:  # no set fits the share: the smallest group, as the random rule does
+                options = [(min(groups, key=lambda g: (frames[g], g)),)]
+            chosen = min(options, key=score)
+        for g in groups:
+            val[g] = g in chosen
+    return val
+
+
 def build_motion_windows(data_dir, styles=None, fps=24.0, window=64, normalisation="root_window", seed=0,
                          split="train", stride=32, scarce_stride=16, yaws=DEFAULT_YAWS, mirror=True,
-                         val_fraction=0.15, cache_dir=None, log=None):
+                         val_fraction=0.15, split_rule="matched", cache_dir=None, log=None):
     """Build (or load from `cache_dir`) the windows of `data_dir` and return the
-    requested split ('train', 'val' or 'all') as MotionWindows."""
+    requested split ('train', 'val' or 'all') as MotionWindows. `split_rule`: which whole
+    clips are held out, 'matched' (those that move most like the rest, _matched_split) or
+    'random' (seeded, _split_groups: what runs before the matched rule were trained on)."""
     if split not in SPLITS:
         raise DanceError(f"unknown split '{split}': use one of {', '.join(SPLITS)}")
+    if split_rule not in SPLIT_RULES:
+        raise DanceError(f"unknown split rule '{split_rule}': use one of {', '.join(SPLIT_RULES)}")
     if normalisation not in METHODS:
         raise DanceError(f"unknown normalisation '{normalisation}': use one of {', '.join(METHODS)}")
     if window < 4 or stride < 1 or scarce_stride < 1:
@@ -255,6 +335,8 @@ def build_motion_windows(data_dir, styles=None, fps=24.0, window=64, normalisati
                 "normalisation": normalisation, "seed": int(seed), "stride": int(stride),
                 "scarce_stride": int(scarce_stride), "yaws": [float(y) for y in yaws], "mirror": bool(mirror),
                 "val_fraction": float(val_fraction), "version": CACHE_VERSION, "data_dir": data_dir}
+    if split_rule != "random":  # random-rule caches keep their names
+        settings["split_rule"] = split_rule
     cache_path = None
     if cache_dir:
         os.makedirs(cache_dir, exist_ok=True)
@@ -329,7 +411,15 @@ def _build(data_dir, kind, settings, log):
         if pieces:
             per_style = group_frames.setdefault(clip.style, {})
             per_style[clip.group] = per_style.get(clip.group, 0) + sum(len(p) for p in pieces)
-    val_of_group = _split_groups(group_frames, settings["val_fraction"], settings["seed"])
+    if settings.get("split_rule", "random") == "matched":
+        group_speeds = {}
+        for clip, pieces in sequences:
+            for piece in pieces:
+                group_speeds.setdefault(clip.style, {}).setdefault(clip.group, []).extend(
+                    _window_speeds(piece if clip.dims == 3 else piece[..., :2], window))
+        val_of_group = _matched_split(group_frames, group_speeds, settings["val_fraction"])
+    else:
+        val_of_group = _split_groups(group_frames, settings["val_fraction"], settings["seed"])
     cameras = {}  # clip -> per piece, per view: yaw, elevation (rad), distance, target x, y, z (m)
     parts = {k: [] for k in ("windows", "styles", "clip_ids", "views", "mirrored", "starts", "is_val")}
     for clip, pieces in sequences:

@@ -1,12 +1,14 @@
 """3D motion capture for the learned lifter: every CMU trial as BODY_25 joints (Z up,
-metres) at the lifter's frame rate, each marked training or held out with the GAN's own
-split, so the trials the GAN validates on are never trained on here either.
+metres) at the lifter's frame rate, each marked training or held out.
 
+The lifter's split is the GAN's former one, the random rule (core.data.dataset.
+_split_groups, val_fraction 0.15, seed 0, 24 fps frame counts, 64-frame windows): whole
+trials (a salsa couple's two trials together), about 15 % of each style's frames. It stays
+so because the shipped lifter was trained on it; the GAN now holds out its 'matched'
+trials, some of which the lifter has seen (which only matters for 3D numbers measured on
+the GAN's held-out trials; the lifter's own figures use these held-out trials).
 Trials are loaded, glitch-repaired and resampled exactly as core.data.dataset does for
-the GAN's windows, and split with the same function, frame counts and settings
-(val_fraction 0.15, seed 0, 24 fps, 64-frame windows): the held-out trials are whole
-trials (a salsa couple's two trials together), about 15 % of each style's frames.
-The prepared set is cached as one .npz (numpy only, no pickles)."""
+the GAN's windows. The prepared set is cached as one .npz (numpy only, no pickles)."""
 
 import hashlib
 import json
@@ -23,8 +25,8 @@ from ..data.repair import repair_glitches
 from ..data.resample import resample
 
 LIFTER_FPS = 24.0
-# The GAN's split settings (core.data.dataset.build_motion_windows defaults, core.train.gan's
-# --fps and --seed defaults): change them together or the held-out trials change.
+# The random split's settings as the GAN trainer used them (build_motion_windows defaults,
+# core.train.gan's --fps and --seed defaults, --split random): the shipped lifter's held-out trials.
 GAN_WINDOW = 64
 GAN_VAL_FRACTION = 0.15
 GAN_SPLIT_SEED = 0
@@ -82,7 +84,7 @@ def _fingerprint(data_dir, fps):
 
 
 def build_mocap(data_dir, fps=LIFTER_FPS, log=None):
-    """Load every known CMU trial of `data_dir` and split it like the GAN does."""
+    """Load every known CMU trial of `data_dir` and split it with the random rule."""
     data_dir = os.path.abspath(os.fspath(data_dir))
     if detect_source(data_dir) != "cmu":
         raise DanceError(f"{data_dir} is not a CMU motion-capture folder (NN.asf with NN_MM.amc trials): "

@@ -6,7 +6,7 @@ The bounds are the motion-quality issue's "done when": kinetic FID <= 1.5 x floo
 0.85-1.15 x real, jerk 0.6-1.3 x real, foot skating <= max(1.5 x real, real + 0.03),
 style recognised >= 0.8 (pop: at least its real ceiling), no copying. The floor is the
 kinetic FID of the training trials' windows against the held-out ones (real vs real,
-different trials). The two classifiers: the evaluation's ST-GCN (core.metrics
+different trials); both FIDs are medians over KFID_DRAWS same-size subsamples. The two classifiers: the evaluation's ST-GCN (core.metrics
 stgcn_features) and a linear model on limb-orientation histograms
 (core.metrics.independent), both trained on the training trials only. Beside the copy
 check, "replicas": the share of generated windows closer to a training window than the
@@ -21,6 +21,7 @@ from .kinetic import kinetic_features, kinetic_fid
 from .smoothness import mean_jerk
 
 BOUNDS = {"kinetic_fid_over_floor": 1.5, "speed": (0.85, 1.15), "jerk": (0.6, 1.3), "recognised": 0.8}
+KFID_DRAWS = 20  # subsample draws behind each kinetic FID (style_row)
 
 
 def mean_speed(windows):
@@ -47,20 +48,27 @@ def _kinetic(windows, fps):
     return np.stack([kinetic_features(w, fps) for w in windows])
 
 
-def style_row(other_w, val_w, gen_w, fps, seed=0):
+def style_row(other_w, val_w, gen_w, fps, seed=0, draws=KFID_DRAWS):
     """The per-style numbers that need no classifier: generated windows against the
     reference windows `val_w`; the kinetic-FID floor is `other_w` (real, other trials)
-    against the same reference."""
+    against the same reference. Both FIDs compare as many windows as the reference has
+    (FID grows as samples shrink), drawn `draws` times: the row has the medians of the
+    two FIDs and of their ratio (with a dozen held-out windows, one draw's ratio ranged
+    0.6-2.0 for one model, 10th to 90th percentile)."""
     kv, kt, kg = _kinetic(val_w, fps), _kinetic(other_w, fps), _kinetic(gen_w, fps)
     size = len(kv)
-    floor = kinetic_fid(kv, kt[_subsample(len(kt), size, seed)])
-    generated = kinetic_fid(kv, kg[_subsample(len(kg), size, seed)])
+    floors, gens = [], []
+    for k in range(int(draws)):
+        floors.append(kinetic_fid(kv, kt[_subsample(len(kt), size, seed + k)]))
+        gens.append(kinetic_fid(kv, kg[_subsample(len(kg), size, seed + k)]))
+    floor, generated = float(np.median(floors)), float(np.median(gens))
+    ratio = float(np.median(np.array(gens) / np.maximum(floors, 1e-9)))
     speed_real, speed_gen = mean_speed(val_w), mean_speed(gen_w)
     jerk_real = float(np.mean([mean_jerk(w, fps) for w in val_w]))
     jerk_gen = float(np.mean([mean_jerk(w, fps) for w in gen_w]))
     (skate_real, contact_real), (skate_gen, contact_gen) = pooled_skating(val_w, fps), pooled_skating(gen_w, fps)
     return {
-        "kinetic_fid": generated, "kinetic_fid_floor": floor, "kinetic_fid_over_floor": generated / max(floor, 1e-9),
+        "kinetic_fid": generated, "kinetic_fid_floor": floor, "kinetic_fid_over_floor": ratio,
         "speed_generated": speed_gen, "speed_real": speed_real, "speed": speed_gen / max(speed_real, 1e-12),
         "jerk_generated": jerk_gen, "jerk_real": jerk_real, "jerk": jerk_gen / max(jerk_real, 1e-12),
         "skating_generated": skate_gen, "skating_real": skate_real,

@@ -123,18 +123,26 @@ def load_real(path, fps, stride=32, progress=print):
     raise DanceError(f"--real {path}: give a folder of CMU .asf/.amc dance trials or a windows .npz file")
 
 
-def gan_validation_groups(data_dir, seed=0, fps=24.0, cache_dir=CACHE_DIR):
+def gan_validation_groups(data_dir, seed=0, fps=24.0, split_rule="matched", cache_dir=CACHE_DIR):
     """The clip groups (core.data.cmu.split_group) that the GAN trainer holds out for
-    validation from `data_dir`, with its default settings: whole trials, seeded. The
-    evaluation compares with these by default, so no number is measured on dances the
-    model was trained on."""
+    validation from `data_dir` with split rule `split_rule` (a generator's
+    `training_split`) and its other default settings: whole trials. The evaluation
+    compares with these by default, so no number is measured on dances the model was
+    trained on."""
     from ..data import cmu
     from ..data.dataset import build_motion_windows
     from ..train.gan import FRONT_YAWS
 
     held_out = build_motion_windows(data_dir, split="val", fps=fps, seed=seed, stride=16, yaws=FRONT_YAWS,
-                                    cache_dir=cache_dir)
+                                    split_rule=split_rule, cache_dir=cache_dir)
     return {cmu.split_group(clip) for clip in held_out.clips()}
+
+
+def training_split(meta):
+    """The split rule (core.data.dataset.SPLIT_RULES) a generator's training run held its
+    validation trials out by, from its metadata: files exported before the rule was
+    recorded were all trained with the random split."""
+    return (meta.get("training") or {}).get("split", "random")
 
 
 def select_groups(real, groups, keep=True):

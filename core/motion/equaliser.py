@@ -22,10 +22,14 @@ jitter: generated 2D lengths change 1.4-1.8 x as fast as real ones, and the shou
 head and feet shook at 4-6 Hz with 2-2.7 x real velocity power, most of the excess jerk).
 Gains are 1 at 0 Hz, so the mean pose and steady travel are unchanged.
 
+A third curve per style (optional too) is the mid-hip's path alone: the generated hips
+travelled and swayed 1.6-2.5 x as far as real ones (ballet, 0.3-3 Hz) while the limbs
+moved too little, and one curve shared by both boosted the hips further.
+
 Fitting (`fit_gains`): the per-frequency ratio of real to generated velocity amplitude
 (64-frame windows) of what each curve draws, in the 2D picture the check scores: the
-mid-hip's path and the DRIVEN joints' bone vectors for the first curve, every bone vector
-for the second (real mocap's 2D angles swing where a bone points at the camera while the
+DRIVEN joints' bone vectors for the first curve, every bone vector for the second, the
+mid-hip's path for the third (real mocap's 2D angles swing where a bone points at the camera while the
 joint hardly moves, so a fit on the angles themselves passed the generated 4-6 Hz shake);
 clipped to [MIN_GAIN, MAX_GAIN] and to at most 1 from BOOST_LIMIT_HZ up (the rest curve:
 to [MIN_GAIN, 1], it only takes away). numpy only (runs in Blender)."""
@@ -45,7 +49,7 @@ DRIVEN = tuple(JOINT_INDEX[name] for name in (
     "Neck", "Nose", "RElbow", "RWrist", "LElbow", "LWrist", "RKnee", "RAnkle", "LKnee", "LAnkle"))
 BONES = tuple(j for j in range(NUM_JOINTS) if j != MID_HIP)  # each joint's bone to its parent
 REST = tuple(j for j in BONES if j not in DRIVEN)  # angles the rest curve filters (with every length)
-PARTS = ("driven", "rest")
+PARTS = ("driven", "rest", "root")  # what a fit writes; files before the root curve have the first two
 
 
 def _tree():
@@ -121,13 +125,16 @@ def gain_taps(freqs_hz, gains, fps, half_width=HALF_WIDTH):
     return taps
 
 
-def equalise(poses, frame_styles, taps, rest_taps=None):
+def equalise(poses, frame_styles, taps, rest_taps=None, root_taps=None):
     """Apply per-style taps (S, K) to (T, 25, 2) poses with style ids (T,): the DRIVEN
-    joint angles and the mid-hip's path are filtered; with `rest_taps` (S, K) the other
-    angles and every bone length too, else they are kept. float32 (T, 25, 2)."""
+    joint angles are filtered, and the mid-hip's path too (by `root_taps` (S, K) when
+    given, else by `taps`, as files fitted before the root curve do); with `rest_taps`
+    (S, K) the other angles and every bone length too, else they are kept. float32 (T, 25, 2)."""
     root, lengths, angles = to_joint_angles(poses)
     signals = np.concatenate([root, angles[:, DRIVEN]], axis=1)[:, :, None]
     filtered = apply_output_filter(signals, frame_styles, taps).astype(np.float64)[:, :, 0]
+    if root_taps is not None:
+        filtered[:, :2] = apply_output_filter(root[:, :, None], frame_styles, root_taps).astype(np.float64)[:, :, 0]
     angles = angles.copy()
     angles[:, DRIVEN] = filtered[:, 2:]
     if rest_taps is not None:
@@ -141,16 +148,17 @@ def equalise(poses, frame_styles, taps, rest_taps=None):
 
 def _signals(window, part):
     """(T, C) signals of one (T, 25, 2) window whose spectrum fits the `part` curve: the 2D
-    bone vectors its angles (and, for "rest", lengths) draw; "driven" also the mid-hip path."""
-    joints = DRIVEN if part == "driven" else BONES
-    bones = (window[:, list(joints)] - window[:, [PARENT[j] for j in joints]]).reshape(len(window), -1)
-    return np.concatenate([window[:, MID_HIP], bones], axis=1) if part == "driven" else bones
+    bone vectors its angles (and, for "rest", lengths) draw; for "root", the mid-hip path."""
+    if part == "root":
+        return window[:, MID_HIP]
+    joints = BONES if part == "rest" else DRIVEN
+    return (window[:, list(joints)] - window[:, [PARENT[j] for j in joints]]).reshape(len(window), -1)
 
 
 def signal_spectrum(windows, fps, part="driven"):
     """(frequencies, mean velocity power) of the `part` curve's fitting signals (`_signals`:
-    "driven": the mid-hip's path and the DRIVEN joints' bone vectors; "rest": every bone
-    vector) in (M, T, 25, 2) windows; Hann window, mean removed."""
+    "driven": the DRIVEN joints' bone vectors; "rest": every bone vector; "root": the
+    mid-hip path) in (M, T, 25, 2) windows; Hann window, mean removed."""
     rows = [_signals(window, part) for window in np.asarray(windows, dtype=np.float64)]
     return velocity_spectrum(np.stack(rows)[..., None], fps)
 

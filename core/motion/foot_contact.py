@@ -36,6 +36,8 @@ SPLIT_STEP_FRAMES = 8  # at 24 fps: the step cut between two halves of a driftin
 BLEND_FRAMES = 4
 STEP_CLEARANCE = 0.08  # torso lengths (the skating metric counts a foot within 0.05 of its ground as down)
 LAND_FRAMES = 2  # at 24 fps: the foot is already still sideways this long before a plant (and after)
+SLIDE_SPEED = 0.02  # torso lengths per frame at 24 fps: a free foot this fast along the floor is lifted
+RAMP_FRAMES = 2  # at 24 fps: the lift eases in and out over this many frames either side
 REACH = 0.98  # of thigh + shin: a lock further from the hip than this is out of reach
 MAX_DRIFT = 0.4  # torso lengths: a "plant" that slides further becomes two plants with a step between
 GROUND_WINDOW_SECONDS = 2.0
@@ -215,12 +217,17 @@ def carry_knee(hip, knee, ankle_before, ankle_after):
     return hip + np.stack([moved.real, moved.imag], axis=-1)
 
 
-def lock_feet(poses, fps, blend=BLEND_FRAMES):
+def lock_feet(poses, fps, blend=BLEND_FRAMES, contacts_from=None):
     """(T, 25, 2) body-unit poses with planted feet held still and the knees carried along;
-    returns (poses float32, contacts {'left', 'right': bool (T,)})."""
+    returns (poses float32, contacts {'left', 'right': bool (T,)}). `contacts_from`: (T, 25, 2)
+    poses whose contacts to use instead (the same dance before a step that moved the whole
+    body, feet included, e.g. the equaliser's hip-path curve)."""
     out = np.asarray(poses, dtype=np.float64).copy()
     ground, scale = ground_line(out, fps)
-    contacts = contact_frames(out, fps, line=(ground, scale))
+    if contacts_from is None:
+        contacts = contact_frames(out, fps, line=(ground, scale))
+    else:
+        contacts = contact_frames(np.asarray(contacts_from, dtype=np.float64), fps)
     blend = _frames_at(blend, fps)
     lead = _frames_at(LAND_FRAMES, fps)
     for side, (hip_name, knee_name, ankle_name, foot_names) in LEGS.items():
@@ -266,4 +273,36 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES):
         pull = np.where(dist > longest, (dist - longest) / np.maximum(dist, 1e-9), 0.0)[:, None] * reach
         out[frames[:, None], moving] -= pull[:, None, :]
         out[frames, knee] = carry_knee(out[frames, hip], out[frames, knee], ankle_before[frames], out[frames, ankle])
+    for side in LEGS:  # the weights with the sideways lead: a foot easing into a plant is not free
+        _lift_sliding_feet(out, side, lock_weights(contacts[side], blend, lead)[0], ground, scale, fps)
     return out.astype(np.float32), contacts
+
+
+def _lift_sliding_feet(out, side, locked, ground, scale, fps):
+    """In place: where a free foot (`locked` 0) slides along the floor (its sole within
+    STEP_CLEARANCE of the ground, moving sideways faster than SLIDE_SPEED), it steps
+    instead: lifted to STEP_CLEARANCE over the slide, easing up and down over RAMP_FRAMES
+    either side, the knee carried along. These are the plants too short or too fast to
+    hold (a foot flat on the floor for 2-7 frames while it travels half a torso length)."""
+    hip_name, knee_name, ankle_name, foot_names = LEGS[side]
+    hip, knee, ankle = _idx(hip_name), _idx(knee_name), _idx(ankle_name)
+    moving = [ankle] + [_idx(n) for n in foot_names]
+    sole = out[:, SOLES[side], 1].max(axis=1) - ground
+    x = out[:, SOLES[side], 0].mean(axis=1)
+    step = np.zeros(len(out))
+    step[1:] = np.abs(np.diff(x))
+    step[:-1] = np.maximum(step[:-1], step[1:])  # a frame moves if it leaves or arrives fast
+    sliding = (locked <= 0) & (sole < STEP_CLEARANCE * scale) & (step > SLIDE_SPEED * scale * REFERENCE_FPS / fps)
+    ramp = _frames_at(RAMP_FRAMES, fps)
+    lift = np.zeros(len(out))
+    for a, b in _runs(sliding):
+        frames = np.arange(max(0, a - ramp), min(len(out), b + ramp))
+        up = _smoothstep(np.minimum(frames - (a - ramp) + 1, (b + ramp) - frames) / float(ramp + 1))
+        lift[frames] = np.maximum(lift[frames], up * np.maximum(STEP_CLEARANCE * scale - sole[frames], 0.0))
+    lift *= locked <= 0  # a held or easing foot follows its lock
+    if not lift.any():
+        return
+    ankle_before = out[:, ankle].copy()
+    out[:, moving, 1] += lift[:, None]
+    rows = np.nonzero(lift)[0]
+    out[rows, knee] = carry_knee(out[rows, hip], out[rows, knee], ankle_before[rows], out[rows, ankle])

@@ -10,6 +10,7 @@ import numpy as np
 from ..data import normalise
 from ..errors import DanceError
 from ..music.timeline import frame_styles, step_styles
+from ..skeleton import MID_HIP
 from .beat_sync import sync_poses
 from .equaliser import equalise as equalise_angles
 from .foot_contact import lock_feet
@@ -112,10 +113,17 @@ def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foo
     poses = to_body_units(raw[:model_frames + 1], runtime.meta.get("normalisation", {"method": "root_window"}))
     if smooth and runtime.filter_taps is None:
         poses = smooth_poses(poses, model_fps)
+    planted = None  # the dance whose foot contacts count, when not the output's own
     if equalise and runtime.equaliser_taps is not None:
-        poses = equalise_angles(poses, ids_model[:len(poses)], runtime.equaliser_taps, runtime.equaliser_rest_taps)
+        hips = poses[:, MID_HIP].astype(np.float64)
+        poses = equalise_angles(poses, ids_model[:len(poses)], runtime.equaliser_taps, runtime.equaliser_rest_taps,
+                                runtime.equaliser_root_taps)
+        if runtime.equaliser_root_taps is not None:
+            # the hip-path curve carries the whole body, planted feet too: their contacts are
+            # found on the equalised dance back on the network's own hip path, then held
+            planted = poses + (hips - poses[:, MID_HIP])[:, None, :]
     if foot_lock:
-        poses, _ = lock_feet(poses, model_fps)
+        poses, _ = lock_feet(poses, model_fps, contacts_from=planted)
     n_out = max(1, int(round(duration * fps_out)))
     beat_times, synced, report = _beat_times(beats), None, None
     if beat_times is not None and beat_sync:

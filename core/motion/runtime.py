@@ -89,6 +89,11 @@ def _leaky(x):
     return np.where(x > 0, x, x * np.float32(LEAKY_SLOPE))
 
 
+def equaliser_array(part):
+    """The weights-file array holding an equaliser curve's taps (core.motion.equaliser.PARTS)."""
+    return "equaliser.taps" if part == "driven" else f"equaliser.{part}_taps"
+
+
 class GeneratorRuntime:
     """An exported generator, ready to turn latent noise + per-step styles into poses."""
 
@@ -108,11 +113,9 @@ class GeneratorRuntime:
         if filter_meta:
             shapes["output_filter.taps"] = (len(self.style_names), int(filter_meta["taps"]))
         equaliser_meta = meta.get("equaliser")
-        has_rest_curve = bool(equaliser_meta) and "rest" in equaliser_meta.get("parts", ())
-        if equaliser_meta:
-            shapes["equaliser.taps"] = (len(self.style_names), int(equaliser_meta["taps"]))
-        if has_rest_curve:
-            shapes["equaliser.rest_taps"] = shapes["equaliser.taps"]
+        parts = set(equaliser_meta.get("parts", ("driven",))) if equaliser_meta else set()
+        for part in sorted(parts):
+            shapes[equaliser_array(part)] = (len(self.style_names), int(equaliser_meta["taps"]))
         check_shapes(path, arrays, shapes)
         self.p = {k: np.asarray(v, dtype=np.float32) for k, v in arrays.items()}
         # the fixed low-pass the model was trained through (core.motion.output_filter), or None
@@ -120,7 +123,9 @@ class GeneratorRuntime:
         # the joint-angle band gains fitted to this model's dances (core.motion.equaliser), or None
         self.equaliser_taps = self.p.get("equaliser.taps") if equaliser_meta else None
         # its cut-only curve for the other angles and the bone lengths (later fits), or None
-        self.equaliser_rest_taps = self.p.get("equaliser.rest_taps") if has_rest_curve else None
+        self.equaliser_rest_taps = self.p.get("equaliser.rest_taps") if "rest" in parts else None
+        # its own curve for the mid-hip path (later fits; before, the first curve filtered it), or None
+        self.equaliser_root_taps = self.p.get("equaliser.root_taps") if "root" in parts else None
         self.plan = generator_plan(self.width)
         self._partitions = {v: LEVELS[v].partitions() for v in (1, 3, 11, 25)}
         self._prepare()

@@ -6,7 +6,7 @@ Per style: the frontal 2D windows of the GAN's training trials (the same split t
 trained on, so the held-out trials stay unseen) against `--seeds` dances of `--seconds`
 s generated with planted feet and without the equaliser or beat sync (the equaliser acts
 before both; the feet are planted in the check too). Two curves per style: one for the
-mid-hip path and the driven angles, a cut-only one for everything else (core.motion.equaliser).
+driven angles, a cut-only one for everything else, one for the mid-hip path (core.motion.equaliser).
 `--iterations` refits on the equalised dances and multiplies the gains: the angle
 signals are not exactly linear in the joints' speed."""
 
@@ -21,7 +21,7 @@ from ..errors import DanceError
 from ..metrics.normalise import windows as cut_windows
 from ..motion import equaliser
 from ..motion.generate import generate_dance
-from ..motion.runtime import GeneratorRuntime
+from ..motion.runtime import GeneratorRuntime, equaliser_array
 from ..music.timeline import single_style
 from ..weights import save_weights
 
@@ -52,10 +52,10 @@ def _generated_windows(runtime, style, seeds, seconds):
 
 
 def fit(runtime, real_windows, real_styles, seeds=12, seconds=20.0, iterations=2, log=print):
-    """(taps (S, K) float32, rest taps (S, K) float32, report dict) for `runtime` (its own
-    equaliser, if any, is ignored) from real frontal windows (M, 64, 25, 2) with style ids
-    in runtime order. Each iteration fits both curves (core.motion.equaliser.PARTS) on the
-    dances the curves so far give."""
+    """({part: taps (S, K) float32} for core.motion.equaliser.PARTS, report dict) for
+    `runtime` (its own equaliser, if any, is ignored) from real frontal windows (M, 64, 25, 2)
+    with style ids in runtime order. Each iteration fits every curve on the dances the
+    curves so far give."""
     if iterations < 1 or seeds < 1 or not math.isfinite(seconds) or seconds < 2 * equaliser.WINDOW / runtime.fps:
         raise DanceError("the equaliser needs --iterations and --seeds of at least 1 and --seconds of at least "
                          f"{2 * equaliser.WINDOW / runtime.fps:.1f}")
@@ -68,6 +68,7 @@ def fit(runtime, real_windows, real_styles, seeds=12, seconds=20.0, iterations=2
     for iteration in range(iterations):
         runtime.equaliser_taps = taps["driven"].astype(np.float32) if iteration else None
         runtime.equaliser_rest_taps = taps["rest"].astype(np.float32) if iteration else None
+        runtime.equaliser_root_taps = taps["root"].astype(np.float32) if iteration else None
         for s, style in enumerate(styles):
             real = real_windows[real_styles == s]
             if not len(real):
@@ -81,36 +82,40 @@ def fit(runtime, real_windows, real_styles, seeds=12, seconds=20.0, iterations=2
                 bands = ", ".join(f"{lo:g}-{hi:g} Hz {np.mean(gains[part][s][(freqs >= lo) & (freqs < hi)]):.2f}"
                                   for lo, hi in ((0, 1), (1, 3), (3, 6), (6, 12.1)))
                 log(f"iteration {iteration + 1}: {style} {part}: gains {bands}")
-    runtime.equaliser_taps = runtime.equaliser_rest_taps = None
+    runtime.equaliser_taps = runtime.equaliser_rest_taps = runtime.equaliser_root_taps = None
     report = {"freqs": [round(float(f), 4) for f in freqs],
               "gains": {style: [round(float(g), 4) for g in gains["driven"][s]] for s, style in enumerate(styles)},
               "rest_gains": {style: [round(float(g), 4) for g in gains["rest"][s]] for s, style in enumerate(styles)},
+              "root_gains": {style: [round(float(g), 4) for g in gains["root"][s]] for s, style in enumerate(styles)},
               "parts": list(equaliser.PARTS), "seeds": int(seeds), "seconds": float(seconds),
               "iterations": int(iterations), "taps": int(identity.shape[1])}
-    return taps["driven"].astype(np.float32), taps["rest"].astype(np.float32), report
+    return {part: taps[part].astype(np.float32) for part in equaliser.PARTS}, report
 
 
 def run(args):
     if os.path.abspath(args.out) == os.path.abspath(args.weights):
         raise DanceError(f"--out {args.out} is the input weights file: write the calibrated copy elsewhere")
     from ..data.dataset import build_motion_windows
+    from ..metrics.real_data import training_split
     from ..motion.runtime import KIND, SUPPORTED_VERSIONS
     from ..weights import load_weights
 
     start = time.time()
     runtime = GeneratorRuntime.load(args.weights)
+    rule = training_split(runtime.meta)
     real = build_motion_windows(args.data, styles=runtime.style_names, fps=runtime.fps, split="train",
-                                seed=args.seed, stride=16, yaws=(0.0,), cache_dir=args.cache)
-    print(f"{len(real)} frontal training windows ({', '.join(real.style_names)})", flush=True)
+                                seed=args.seed, stride=16, yaws=(0.0,), split_rule=rule, cache_dir=args.cache)
+    print(f"{len(real)} frontal training windows ({', '.join(real.style_names)}; {rule} split, the generator's)",
+          flush=True)
     order = [real.style_names.index(name) for name in runtime.style_names]
     real_styles = np.array([order.index(s) for s in real.styles])
-    taps, rest_taps, report = fit(runtime, real.windows, real_styles, args.seeds, args.seconds, args.iterations,
-                                  log=lambda line: print(line, flush=True))
+    taps, report = fit(runtime, real.windows, real_styles, args.seeds, args.seconds, args.iterations,
+                       log=lambda line: print(line, flush=True))
     arrays, meta = load_weights(args.weights, KIND, SUPPORTED_VERSIONS)
-    arrays["equaliser.taps"] = taps
-    arrays["equaliser.rest_taps"] = rest_taps
+    for part in equaliser.PARTS:
+        arrays[equaliser_array(part)] = taps[part]
     meta = dict(meta, equaliser=dict(report, data=os.path.basename(os.path.normpath(args.data)),
-                                     split_seed=int(args.seed)))
+                                     split_seed=int(args.seed), split=rule))
     save_weights(args.out, arrays, meta)
     GeneratorRuntime.load(args.out)  # what we wrote loads
     print(f"wrote {args.out} ({time.time() - start:.0f} s); gains in its metadata: "

@@ -57,6 +57,7 @@ import time
 import numpy as np
 
 from ..atomic import write_atomically
+from ..data.dataset import SPLIT_RULES
 from ..errors import DanceError
 from ..motion.latent import sample_gp_noise
 from ..skeleton import LIMBS, MID_HIP
@@ -68,7 +69,7 @@ CANDIDATES = 8  # noise samples searched per real clip by the "nearest" L1 term
 # also the trainer's defaults for these settings
 SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "judge_mode": "frozen",
                                 "jerk_weight": 0.0, "spectrum_weight": 0.0, "output_filter_share": 0.0,
-                                "motion_weight": 0.0, "context_steps": 0}
+                                "motion_weight": 0.0, "context_steps": 0, "split": "random"}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -93,6 +94,10 @@ def add_train_parser(sub):
     p.add_argument("--normalisation", choices=["root_window", "bbox"], default="root_window")
     p.add_argument("--fps", type=float, default=24.0)
     p.add_argument("--stride", type=int, default=16, help="window stride in frames (temporal-shift augmentation)")
+    p.add_argument("--split", choices=SPLIT_RULES, default="matched",
+                   help="which whole trials are held out for validation, ~15 %% per style: 'matched' (the set "
+                        "whose motion is most like the rest's, by joint speed; the default) or 'random' (seeded; "
+                        "what runs before the matched rule used)")
     p.add_argument("--reconstruction", choices=["nearest", "paired"], default="nearest",
                    help="L1 term: to the nearest generated clip per real clip (default), or the paper's random pairing")
     p.add_argument("--l1-weight", type=float, default=L1_WEIGHT)
@@ -664,7 +669,8 @@ def _load_data(args, cache_dir):
     from ..data.dataset import build_motion_windows
 
     common = dict(styles=args.styles, fps=args.fps, normalisation=args.normalisation,
-                  seed=args.seed, stride=args.stride, cache_dir=cache_dir, yaws=parse_yaws(args.yaws))
+                  seed=args.seed, stride=args.stride, split_rule=args.split, cache_dir=cache_dir,
+                  yaws=parse_yaws(args.yaws))
     train = build_motion_windows(args.data, split="train", **common)
     val = build_motion_windows(args.data, split="val", **common)
     return train, val
@@ -723,7 +729,7 @@ def run(args):
         "style_weight": args.style_weight, "judge_filter": args.judge_filter, "judge_mode": args.judge_mode,
         "jerk_weight": args.jerk_weight,
         "spectrum_weight": args.spectrum_weight, "output_filter_share": args.output_filter_share,
-        "motion_weight": args.motion_weight, "context_steps": args.context_steps,
+        "motion_weight": args.motion_weight, "context_steps": args.context_steps, "split": args.split,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

@@ -37,6 +37,20 @@ def swinging_dance(frames=240, arm_hz=1.5, amplitude=0.5, turn=False, seed=0):
     return poses
 
 
+def identity_taps():
+    """One style's taps that pass everything unchanged."""
+    taps = np.zeros((1, 2 * eq.HALF_WIDTH + 1))
+    taps[0, eq.HALF_WIDTH] = 1.0
+    return taps
+
+
+def amplitude_at(values, hz, middle=slice(48, -48)):
+    """Amplitude of the `hz` sine in `values` (T, ...) over the frames away from the reflected ends."""
+    t = np.arange(len(values)) / FPS
+    wave = np.sin(2 * np.pi * hz * t[middle]).reshape((-1,) + (1,) * (np.ndim(values) - 1))
+    return 2 * np.mean(np.asarray(values)[middle] * wave, axis=0)
+
+
 def bone_lengths(poses):
     return np.stack([np.linalg.norm(poses[:, c] - poses[:, p], axis=-1) for p, c in EDGES], axis=1)
 
@@ -49,9 +63,7 @@ def test_joint_angles_round_trip_exactly():
 
 def test_identity_taps_change_nothing():
     poses = swinging_dance()
-    taps = np.zeros((1, 2 * eq.HALF_WIDTH + 1))
-    taps[0, eq.HALF_WIDTH] = 1.0
-    assert np.abs(eq.equalise(poses, np.zeros(len(poses), int), taps) - poses).max() < 1e-5
+    assert np.abs(eq.equalise(poses, np.zeros(len(poses), int), identity_taps()) - poses).max() < 1e-5
 
 
 def test_taps_follow_the_requested_gains_and_pass_a_still_pose():
@@ -97,14 +109,12 @@ def test_the_rest_curve_takes_the_shake_out_of_shoulders_and_head_and_leaves_the
     shaken = poses.copy()
     rest_joints = [J[n] for n in ("RShoulder", "LShoulder", "REye", "LEye", "REar", "LEar")]
     shaken[:, rest_joints, 1] += 0.03 * np.sin(2 * np.pi * 6.0 * t)[:, None]
-    identity = np.zeros((1, 2 * eq.HALF_WIDTH + 1))
-    identity[0, eq.HALF_WIDTH] = 1.0
+    identity = identity_taps()
     cut = eq.gain_taps(np.array([3.0, 4.5, 12.0]), np.array([1.0, 0.4, 0.4]), FPS)[None]
     styles = np.zeros(len(poses), int)
     out = eq.equalise(shaken, styles, identity, rest_taps=cut)
     middle = slice(48, -48)
-    wave = np.sin(2 * np.pi * 6.0 * t[middle])
-    shake = lambda p: (p[middle][:, rest_joints, 1] * wave[:, None]).mean(axis=0) * 2  # noqa: E731 (6 Hz amplitude)
+    shake = lambda p: amplitude_at(p[:, rest_joints, 1], 6.0)  # noqa: E731
     np.testing.assert_allclose(shake(shaken), 0.03, atol=0.01)
     assert np.abs(shake(out)).max() < 0.5 * 0.03
     # the arms' 1.5 Hz swing (driven angles, identity taps) is drawn as before, on the steadier shoulders
@@ -122,3 +132,31 @@ def test_the_rest_curve_only_ever_cuts():
     _, driven = eq.fit_gains(real, weak, FPS)
     _, rest = eq.fit_gains(real, weak, FPS, part="rest")
     assert driven.max() > 1.5 and rest.max() <= 1.0 and (rest >= eq.MIN_GAIN).all()
+
+
+def test_the_root_curve_calms_a_swaying_hip_path_and_leaves_the_body_on_it():
+    poses = swinging_dance()
+    t = np.arange(len(poses)) / FPS
+    swaying = poses + 0.4 * np.sin(2 * np.pi * 1.2 * t)[:, None, None] * np.array([1.0, 0.0])  # the whole body sways
+    identity = identity_taps()
+    calm = eq.gain_taps(np.array([0.5, 3.0, 12.0]), np.array([0.5, 0.5, 0.5]), FPS)[None]
+    styles = np.zeros(len(poses), int)
+    out = eq.equalise(swaying, styles, identity, root_taps=calm)
+    sway = lambda p: amplitude_at(p[:, J["MidHip"], 0], 1.2)  # noqa: E731
+    assert sway(swaying) == pytest.approx(0.4, abs=0.02)
+    assert sway(out) == pytest.approx(0.4 * amplitude_response(calm[0], [1.2], FPS)[0], abs=0.02)
+    assert sway(out) < 0.7 * 0.4
+    # the body rides on the calmer path unchanged: every joint relative to the mid-hip is as before
+    relative = lambda p: p - p[:, [J["MidHip"]]]  # noqa: E731
+    assert np.abs(relative(out) - relative(swaying)).max() < 1e-4
+    # without a root curve (files fitted before it) the first curve filters the path, as it did
+    assert np.abs(eq.equalise(swaying, styles, identity) - swaying).max() < 1e-5
+    # fitted: real hips sway half as far as these, so the root gains halve the band, the limbs' are 1
+    real = np.stack([swinging_dance(64, seed=s) + 0.2 * np.sin(2 * np.pi * 1.2 * t[:64] + s)[:, None, None]
+                     * np.array([1.0, 0.0]) for s in range(12)])
+    wide = np.stack([swinging_dance(64, seed=s) + 0.4 * np.sin(2 * np.pi * 1.2 * t[:64] + s)[:, None, None]
+                     * np.array([1.0, 0.0]) for s in range(12)])
+    freqs, root = eq.fit_gains(real, wide, FPS, part="root")
+    assert root[np.argmin(np.abs(freqs - 1.2))] == pytest.approx(0.5, abs=0.08)
+    _, limbs = eq.fit_gains(real, wide, FPS)
+    np.testing.assert_allclose(limbs, 1.0)

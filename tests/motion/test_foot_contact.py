@@ -76,6 +76,27 @@ def test_fast_sweep_low_over_the_floor_is_not_a_plant():
     assert not contact_frames(poses, FPS)["left"].any()
 
 
+def test_a_quick_slide_along_the_floor_becomes_a_step_in_the_air():
+    """The left foot swings in the air, touches the floor for 6 frames while it travels
+    half a torso length, and swings on: too far to hold as a plant, so it must not slide
+    along the floor either: it is lifted there, along its own path sideways."""
+    poses = front_view(72)
+    t = np.arange(72)
+    poses[:, LEFT_FOOT, 0] += (0.5 * np.clip((t - 34) / 6.0, 0.0, 1.0))[:, None]
+    down = (t >= 34) & (t <= 40)
+    poses[:, LEFT_FOOT, 1] += np.where(down, 0.0, 0.3)[:, None]
+    poses[:, J["LKnee"], 1] += np.where(down, 0.0, 0.15)
+    before = foot_skating_2d(poses, FPS)
+    out, contacts = lock_feet(poses, FPS)
+    assert before["skating_frames"] >= 4 and not contacts["left"].any()
+    assert foot_skating_2d(out, FPS)["skating_frames"] == 0
+    lift = out[:, J["LHeel"], 1] - poses[:, J["LHeel"], 1]
+    assert 0.05 < lift[35:40].min() and lift.max() < 0.1  # off the floor by about the step clearance
+    assert np.abs(lift[:30]).max() < 1e-6 and np.abs(lift[45:]).max() < 1e-6  # in the air it was left be
+    np.testing.assert_allclose(out[:, LEFT_FOOT, 0], poses[:, LEFT_FOOT, 0], atol=1e-6)  # same path sideways
+    np.testing.assert_allclose(out[:, RIGHT_FOOT, 0], poses[:, RIGHT_FOOT, 0], atol=1e-6)  # the still foot stays
+
+
 def test_knee_turns_and_scales_with_the_hip_to_ankle_line():
     hip = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]])
     knee = np.array([[0.3, -0.8], [0.3, -0.8], [1.2, 1.0]])

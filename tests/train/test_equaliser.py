@@ -43,7 +43,9 @@ def test_the_calibrated_copy_carries_gains_and_changes_the_dance(calibrated):
     plain, out, stdout = calibrated
     runtime, before = GeneratorRuntime.load(out), GeneratorRuntime.load(plain)
     assert runtime.equaliser_taps.shape == (3, 97) and before.equaliser_taps is None
-    assert runtime.equaliser_rest_taps.shape == (3, 97) and runtime.meta["equaliser"]["parts"] == ["driven", "rest"]
+    assert runtime.equaliser_rest_taps.shape == (3, 97) and runtime.equaliser_root_taps.shape == (3, 97)
+    assert runtime.meta["equaliser"]["parts"] == ["driven", "rest", "root"]
+    assert set(runtime.meta["equaliser"]["root_gains"]) == set(STYLES)
     assert all(max(g) <= 1.0 for g in runtime.meta["equaliser"]["rest_gains"].values())  # the rest curve only cuts
     gains = runtime.meta["equaliser"]["gains"]
     assert set(gains) == set(STYLES) and all(len(g) == len(runtime.meta["equaliser"]["freqs"]) for g in gains.values())
@@ -72,7 +74,7 @@ def test_bad_settings_are_one_clear_error(calibrated, tmp_path):
     assert r.returncode != 0 and "nowhere" in r.stderr and "Traceback" not in r.stderr
 
 
-@pytest.mark.parametrize("name", ["equaliser.taps", "equaliser.rest_taps"])
+@pytest.mark.parametrize("name", ["equaliser.taps", "equaliser.rest_taps", "equaliser.root_taps"])
 def test_taps_of_the_wrong_shape_are_refused_by_name(calibrated, tmp_path, name):
     _, out, _ = calibrated
     arrays, meta = load_weights(out, KIND, SUPPORTED_VERSIONS)
@@ -85,11 +87,11 @@ def test_taps_of_the_wrong_shape_are_refused_by_name(calibrated, tmp_path, name)
 def test_weights_fitted_before_the_rest_curve_still_load_and_dance(calibrated, tmp_path):
     _, out, _ = calibrated
     arrays, meta = load_weights(out, KIND, SUPPORTED_VERSIONS)
-    del arrays["equaliser.rest_taps"]
-    meta["equaliser"] = {k: v for k, v in meta["equaliser"].items() if k not in ("parts", "rest_gains")}
+    del arrays["equaliser.rest_taps"], arrays["equaliser.root_taps"]
+    meta["equaliser"] = {k: v for k, v in meta["equaliser"].items() if k not in ("parts", "rest_gains", "root_gains")}
     save_weights(tmp_path / "old.npz", arrays, meta)
     old, new = GeneratorRuntime.load(tmp_path / "old.npz"), GeneratorRuntime.load(out)
-    assert old.equaliser_rest_taps is None and old.equaliser_taps.shape == (3, 97)
+    assert old.equaliser_rest_taps is None and old.equaliser_root_taps is None and old.equaliser_taps.shape == (3, 97)
     segments = single_style(6.0, "ballet")
     a, b = generate_dance(old, 6.0, 3, segments).poses, generate_dance(new, 6.0, 3, segments).poses
     assert np.isfinite(a).all() and not np.allclose(a, b, atol=1e-4)  # the rest curve is what differs

@@ -180,6 +180,20 @@ def test_train_gan_command_keeps_epochs_logs_and_resumes(tmp_path):
     assert "judge" in load_checkpoint(str(out))
     assert load_checkpoint(str(out / "epochs" / "ep1.pt"))["epoch"] == 1
     assert load_checkpoint(str(out))["config"]["styles"] == ["ballet", "michael", "salsa"]
+    # the held-out clips are the matched rule's; resuming on another split is refused; the export says which
+    assert load_checkpoint(str(out))["config"]["split"] == "matched"
+    r = subprocess.run(base + ["--epochs", "3", "--resume", "--split", "random"], cwd=ROOT, env=env,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0 and "different settings" in r.stderr and "split" in r.stderr
+    assert "Traceback" not in r.stderr
+    r = subprocess.run([sys.executable, "-m", "core", "export", str(out), "--out", str(tmp_path / "g.npz")],
+                       cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    from core.metrics.real_data import training_split
+    from core.motion.runtime import GeneratorRuntime
+
+    assert training_split(GeneratorRuntime.load(str(tmp_path / "g.npz")).meta) == "matched"
+    assert training_split({"training": {"seed": 0}}) == "random"  # exported before the rule was recorded
 
 
 def test_resuming_with_another_architecture_is_a_clear_error():
