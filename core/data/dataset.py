@@ -13,7 +13,9 @@ distance, elevation and aim height, each also mirrored). 2D sources are gap-fill
 resampled, without camera augmentation. Windows of `window` frames are cut with
 `stride` (`scarce_stride` for styles with under half the frames of the largest) and
 normalised per `normalisation` (core.data.normalise). The split holds out whole clips
-(CMU: whole trials; a salsa couple's two trials together), ~`val_fraction` per style."""
+(CMU: whole trials; a salsa couple's two trials together), ~`val_fraction` per style: by
+default the clips that move most like the rest of their style (`split_rule` "matched"), or a
+seeded draw ("random")."""
 
 import hashlib
 import json
@@ -334,9 +336,8 @@ def build_motion_windows(data_dir, styles=None, fps=24.0, window=64, normalisati
     settings = {"kind": kind, "styles": sorted(styles) if styles else None, "fps": float(fps), "window": int(window),
                 "normalisation": normalisation, "seed": int(seed), "stride": int(stride),
                 "scarce_stride": int(scarce_stride), "yaws": [float(y) for y in yaws], "mirror": bool(mirror),
-                "val_fraction": float(val_fraction), "version": CACHE_VERSION, "data_dir": data_dir}
-    if split_rule != "random":  # random-rule caches keep their names
-        settings["split_rule"] = split_rule
+                "val_fraction": float(val_fraction), "split_rule": split_rule, "version": CACHE_VERSION,
+                "data_dir": data_dir}
     cache_path = None
     if cache_dir:
         os.makedirs(cache_dir, exist_ok=True)
@@ -411,7 +412,7 @@ def _build(data_dir, kind, settings, log):
         if pieces:
             per_style = group_frames.setdefault(clip.style, {})
             per_style[clip.group] = per_style.get(clip.group, 0) + sum(len(p) for p in pieces)
-    if settings.get("split_rule", "random") == "matched":
+    if settings["split_rule"] == "matched":
         group_speeds = {}
         for clip, pieces in sequences:
             for piece in pieces:

@@ -5,7 +5,7 @@ that carries them. numpy only: a few minutes on one core, no GAN training.
 Per style: the frontal 2D windows of the GAN's training trials (the same split the GAN
 trained on, so the held-out trials stay unseen) against `--seeds` dances of `--seconds`
 s generated with planted feet and without the equaliser or beat sync (the equaliser acts
-before both; the feet are planted in the check too). Two curves per style: one for the
+before both; the feet are planted in the check too). Three curves per style: one for the
 driven angles, a cut-only one for everything else, one for the mid-hip path (core.motion.equaliser).
 `--iterations` refits on the equalised dances and multiplies the gains: the angle
 signals are not exactly linear in the joints' speed."""
