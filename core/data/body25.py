@@ -178,3 +178,17 @@ def facing_yaw(body25):
     left = (body25[:, J["LHip"]] - body25[:, J["RHip"]]) + (body25[:, J["LShoulder"]] - body25[:, J["RShoulder"]])
     # facing = left rotated by -90 degrees about Z; left = +X gives facing -Y
     return np.arctan2(left[:, 1], left[:, 0])
+
+
+def mean_facing(body25):
+    """Mean yaw (radians, facing_yaw) of a (T, 25, 3) sequence, averaged on the circle."""
+    return float(np.angle(np.exp(1j * facing_yaw(body25)).mean()))
+
+
+def front_view(body25):
+    """(T, 25, 3) Z-up joints -> (T, 25, 2) as an orthographic camera in front of the
+    dancer sees them (turned by the sequence's mean facing): x to the viewer's right, y up."""
+    body25 = np.asarray(body25, dtype=np.float64)
+    yaw = mean_facing(body25)
+    c, s = np.cos(-yaw), np.sin(-yaw)
+    return np.stack([c * body25[..., 0] - s * body25[..., 1], body25[..., 2]], axis=-1)  # facing -Y, the camera

@@ -33,7 +33,7 @@ from ..errors import DanceError
 from ..skeleton import MID_HIP, NECK
 from . import cmu
 from .asf_amc import load_asf_amc, parse_asf
-from .body25 import facing_yaw, to_body25
+from .body25 import front_view, mean_facing, to_body25
 from .bvh import load_bvh
 from .camera import camera_rig, project
 from .gapfill import fill_missing
@@ -251,12 +251,7 @@ def _window_speeds(points, window):
     starts = range(0, max(1, len(points) - window + 1), step)
     stretches = [points[a:a + window] for a in starts]
     if points.shape[-1] == 3:
-        flat = []
-        for w in stretches:
-            yaw = float(np.angle(np.exp(1j * facing_yaw(w)).mean()))
-            c, s = np.cos(-yaw), np.sin(-yaw)
-            flat.append(np.stack([c * w[..., 0] - s * w[..., 1], w[..., 2]], axis=-1))
-        stretches = flat
+        stretches = [front_view(w) for w in stretches]
     every = np.concatenate(stretches)
     torso = float(np.median(np.linalg.norm(every[:, NECK] - every[:, MID_HIP], axis=-1)))
     return [float(np.linalg.norm(np.diff(w, axis=0), axis=-1).mean()) / max(torso, 1e-9) for w in stretches]
@@ -431,7 +426,7 @@ def _build(data_dir, kind, settings, log):
         for piece in pieces:
             if clip.dims == 3:
                 head = piece[: max(1, int(fps))]
-                facing = float(np.angle(np.exp(1j * facing_yaw(head)).mean()))
+                facing = mean_facing(head)
                 centre = piece[:, 8, :2].mean(axis=0)
                 cams = camera_rig(centre, facing, settings["yaws"], rng)
                 cameras.setdefault(clip.clip_id, []).append(

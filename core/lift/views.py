@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..data.body25 import facing_yaw
+from ..data.body25 import mean_facing
 from ..data.camera import Camera
 from ..data.normalise import normalise
 from ..skeleton import MID_HIP, MIRROR, NECK
@@ -35,7 +35,7 @@ class View:
 
 def dancer_facing(joints):
     """Mean yaw (radians, core.data.body25.facing_yaw) of a (T, 25, 3) sequence."""
-    return float(np.angle(np.exp(1j * facing_yaw(joints)).mean()))
+    return mean_facing(joints)
 
 
 def sample_view(joints, rng, max_yaw=60.0, kinds=VIEW_KINDS, mirror=True):

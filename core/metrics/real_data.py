@@ -59,22 +59,16 @@ def cut_3d(joints, length=WINDOW, stride=32):
 
 def frontal_windows(windows3d):
     """(M, T, 25, 3) Z-up windows of one trial -> (M, T, 25, 2), each seen by an orthographic
-    camera in front of the dancer (the window's mean facing, core.lift.views.dancer_facing),
+    camera in front of the dancer (the window's mean facing, core.data.body25.front_view),
     x to the viewer's right, y up; origin the window's first mid-hip, unit the trial's
     median 2D torso length."""
-    from ..lift.views import dancer_facing
+    from ..data.body25 import front_view
     from ..skeleton import MID_HIP
 
     windows3d = np.asarray(windows3d, dtype=np.float64)
     if not len(windows3d):
         return np.zeros(windows3d.shape[:-1] + (2,))
-    flat = []
-    for w in windows3d:
-        yaw = dancer_facing(w)
-        c, s = np.cos(-yaw), np.sin(-yaw)
-        x = c * w[..., 0] - s * w[..., 1]  # turned so the dancer faces -Y, the camera
-        flat.append(np.stack([x, w[..., 2]], axis=-1))
-    flat = np.stack(flat)
+    flat = np.stack([front_view(w) for w in windows3d])
     torso = np.median(np.linalg.norm(flat[:, :, 1] - flat[:, :, MID_HIP], axis=-1))
     return (flat - flat[:, :1, MID_HIP:MID_HIP + 1]) / max(float(torso), 1e-9)
 

@@ -131,19 +131,18 @@ def equalise(poses, frame_styles, taps, rest_taps=None, root_taps=None):
     given, else by `taps`, as files fitted before the root curve do); with `rest_taps`
     (S, K) the other angles and every bone length too, else they are kept. float32 (T, 25, 2)."""
     root, lengths, angles = to_joint_angles(poses)
-    signals = np.concatenate([root, angles[:, DRIVEN]], axis=1)[:, :, None]
-    filtered = apply_output_filter(signals, frame_styles, taps).astype(np.float64)[:, :, 0]
-    if root_taps is not None:
-        filtered[:, :2] = apply_output_filter(root[:, :, None], frame_styles, root_taps).astype(np.float64)[:, :, 0]
+    def through(signals, curve):
+        return apply_output_filter(signals[:, :, None], frame_styles, curve).astype(np.float64)[:, :, 0]
+
+    root = through(root, taps if root_taps is None else root_taps)
     angles = angles.copy()
-    angles[:, DRIVEN] = filtered[:, 2:]
+    angles[:, DRIVEN] = through(angles[:, DRIVEN], taps)
     if rest_taps is not None:
-        rest = np.concatenate([lengths[:, BONES], angles[:, REST]], axis=1)[:, :, None]
-        rest = apply_output_filter(rest, frame_styles, rest_taps).astype(np.float64)[:, :, 0]
+        rest = through(np.concatenate([lengths[:, BONES], angles[:, REST]], axis=1), rest_taps)
         lengths = lengths.copy()
         lengths[:, BONES] = np.maximum(rest[:, :len(BONES)], 0.0)
         angles[:, REST] = rest[:, len(BONES):]
-    return from_joint_angles(filtered[:, :2], lengths, angles).astype(np.float32)
+    return from_joint_angles(root, lengths, angles).astype(np.float32)
 
 
 def _signals(window, part):

@@ -66,6 +66,14 @@ def running_percentile(values, window, q):
     return np.percentile(view, q, axis=1)
 
 
+def _leg(side):
+    """Joint indices of a LEGS side: hip, knee, ankle, and the joints that move with the
+    ankle (ankle, heel, big toe, small toe)."""
+    hip_name, knee_name, ankle_name, foot_names = LEGS[side]
+    ankle = _idx(ankle_name)
+    return _idx(hip_name), _idx(knee_name), ankle, [ankle] + [_idx(n) for n in foot_names]
+
+
 def _runs(mask):
     """(start, end) pairs, end exclusive, of the True runs of a boolean array."""
     edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
@@ -230,12 +238,11 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES, contacts_from=None):
         contacts = contact_frames(np.asarray(contacts_from, dtype=np.float64), fps)
     blend = _frames_at(blend, fps)
     lead = _frames_at(LAND_FRAMES, fps)
-    for side, (hip_name, knee_name, ankle_name, foot_names) in LEGS.items():
+    for side in LEGS:
         weight, owner, runs = lock_weights(contacts[side], blend)
         if not runs:
             continue
-        hip, knee, ankle = _idx(hip_name), _idx(knee_name), _idx(ankle_name)
-        moving = [ankle] + [_idx(n) for n in foot_names]
+        hip, knee, ankle, moving = _leg(side)
         thigh = np.linalg.norm(out[:, knee] - out[:, hip], axis=-1)
         shin = np.linalg.norm(out[:, ankle] - out[:, knee], axis=-1)
         # the leg's reach in the image: its least foreshortened length over the dance (a standing
@@ -284,9 +291,7 @@ def _lift_sliding_feet(out, side, locked, ground, scale, fps):
     instead: lifted to STEP_CLEARANCE over the slide, easing up and down over RAMP_FRAMES
     either side, the knee carried along. These are the plants too short or too fast to
     hold (a foot flat on the floor for 2-7 frames while it travels half a torso length)."""
-    hip_name, knee_name, ankle_name, foot_names = LEGS[side]
-    hip, knee, ankle = _idx(hip_name), _idx(knee_name), _idx(ankle_name)
-    moving = [ankle] + [_idx(n) for n in foot_names]
+    hip, knee, ankle, moving = _leg(side)
     sole = out[:, SOLES[side], 1].max(axis=1) - ground
     x = out[:, SOLES[side], 0].mean(axis=1)
     step = np.zeros(len(out))
