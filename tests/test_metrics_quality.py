@@ -102,7 +102,7 @@ def test_kinetic_fid_over_its_floor_is_steady_across_subsample_draws():
     """Real dances posing as generated ones score about 1 x the floor, and the median over
     the draws barely moves with the draws' seed; one draw moves several times more."""
     ref, other, gen = dataset(8, 0)["windows"], dataset(48, 1)["windows"], dataset(48, 2)["windows"]
-    many = [style_row(other, ref, gen, FPS, seed=s)["kinetic_fid_over_floor"] for s in range(0, 80, 10)]
-    one = [style_row(other, ref, gen, FPS, seed=s, draws=1)["kinetic_fid_over_floor"] for s in range(0, 80, 10)]
+    many = [style_row(other, ref, gen, FPS, seed=s)["kinetic_fid_over_floor"] for s in range(8)]
+    one = [style_row(other, ref, gen, FPS, seed=s, draws=1)["kinetic_fid_over_floor"] for s in range(8)]
     assert 0.9 < min(many) and max(many) < 1.1
     assert np.ptp(many) < 0.5 * np.ptp(one)

@@ -21,7 +21,9 @@ from .kinetic import kinetic_features, kinetic_fid
 from .smoothness import mean_jerk
 
 BOUNDS = {"kinetic_fid_over_floor": 1.5, "speed": (0.85, 1.15), "jerk": (0.6, 1.3), "recognised": 0.8}
-KFID_DRAWS = 20  # subsample draws behind each kinetic FID (style_row)
+# subsample draws behind each kinetic FID (style_row). With 20, the held-out salsa ratio of one
+# model read 1.05-2.18 across check seeds (median 1.33 at seed 0); with 200 it reads 1.52-1.74
+KFID_DRAWS = 200
 
 
 def mean_speed(windows):
@@ -37,11 +39,13 @@ def pooled_skating(windows, fps):
     return (sum(c["skating_frames"] for c in counts) / contact if contact else 0.0), int(contact)
 
 
-def _subsample(count, size, seed):
+def _subsample(count, size, seed, draw):
+    """`size` of `count` indices; every (seed, draw) pair draws independently (seed + draw
+    would make check seed 1's draws nearly check seed 0's)."""
     idx = np.arange(count)
     if count <= size:
         return idx
-    return np.sort(np.random.default_rng(seed).choice(count, size=size, replace=False))
+    return np.sort(np.random.default_rng([seed, draw]).choice(count, size=size, replace=False))
 
 
 def _kinetic(windows, fps):
@@ -54,13 +58,14 @@ def style_row(other_w, val_w, gen_w, fps, seed=0, draws=KFID_DRAWS):
     against the same reference. Both FIDs compare as many windows as the reference has
     (FID grows as samples shrink), drawn `draws` times: the row has the medians of the
     two FIDs and of their ratio (with a dozen held-out windows, one draw's ratio ranged
-    0.6-2.0 for one model, 10th to 90th percentile)."""
+    0.6-2.0 for one model, 10th to 90th percentile; the median of 20 draws still moved
+    by 0.5-1.1 with the seed)."""
     kv, kt, kg = _kinetic(val_w, fps), _kinetic(other_w, fps), _kinetic(gen_w, fps)
     size = len(kv)
     floors, gens = [], []
     for k in range(int(draws)):
-        floors.append(kinetic_fid(kv, kt[_subsample(len(kt), size, seed + k)]))
-        gens.append(kinetic_fid(kv, kg[_subsample(len(kg), size, seed + k)]))
+        floors.append(kinetic_fid(kv, kt[_subsample(len(kt), size, seed, k)]))
+        gens.append(kinetic_fid(kv, kg[_subsample(len(kg), size, seed, k)]))
     floor, generated = float(np.median(floors)), float(np.median(gens))
     ratio = float(np.median(np.array(gens) / np.maximum(floors, 1e-9)))
     speed_real, speed_gen = mean_speed(val_w), mean_speed(gen_w)

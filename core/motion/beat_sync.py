@@ -336,11 +336,20 @@ def sample_poses(poses, fps, source_times):
     return out.astype(poses.dtype)
 
 
-def sync_poses(poses, fps, num_frames, fps_out, duration, beat_times, boundaries=(), meter=4, downbeats=None,
+def sync_times(poses, fps, num_frames, fps_out, duration, beat_times, boundaries=(), meter=4, downbeats=None,
                segment_levels=None):
-    """(poses at fps_out (num_frames, 25, 2) or None when nothing was done, SyncReport)."""
+    """(the source time (s) of each of `num_frames` output frames at fps_out, or None when
+    nothing was done, SyncReport): the warp planned on `poses`, to sample them (or any
+    sequence frame-aligned with them) with sample_poses."""
     warp, report = plan_warp(poses, fps, duration, beat_times, fps_out, boundaries, meter, downbeats, segment_levels)
     if warp is None:
         return None, report
-    times = warp.source_time(np.arange(num_frames) / float(fps_out))
-    return sample_poses(poses, fps, times), report
+    return warp.source_time(np.arange(num_frames) / float(fps_out)), report
+
+
+def sync_poses(poses, fps, num_frames, fps_out, duration, beat_times, boundaries=(), meter=4, downbeats=None,
+               segment_levels=None):
+    """(poses at fps_out (num_frames, 25, 2) or None when nothing was done, SyncReport)."""
+    times, report = sync_times(poses, fps, num_frames, fps_out, duration, beat_times, boundaries, meter, downbeats,
+                               segment_levels)
+    return (None if times is None else sample_poses(poses, fps, times)), report

@@ -38,6 +38,7 @@ STEP_CLEARANCE = 0.08  # torso lengths (the skating metric counts a foot within 
 LAND_FRAMES = 2  # at 24 fps: the foot is already still sideways this long before a plant (and after)
 SLIDE_SPEED = 0.02  # torso lengths per frame at 24 fps: a free foot this fast along the floor is lifted
 RAMP_FRAMES = 2  # at 24 fps: the lift eases in and out over this many frames either side
+LIFT_PASSES = 2  # lifting feet raises the running ground line they are measured from: lift again from it
 REACH = 0.98  # of thigh + shin: a lock further from the hip than this is out of reach
 MAX_DRIFT = 0.4  # torso lengths: a "plant" that slides further becomes two plants with a step between
 GROUND_WINDOW_SECONDS = 2.0
@@ -280,8 +281,11 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES, contacts_from=None):
         pull = np.where(dist > longest, (dist - longest) / np.maximum(dist, 1e-9), 0.0)[:, None] * reach
         out[frames[:, None], moving] -= pull[:, None, :]
         out[frames, knee] = carry_knee(out[frames, hip], out[frames, knee], ankle_before[frames], out[frames, ankle])
-    for side in LEGS:  # the weights with the sideways lead: a foot easing into a plant is not free
-        _lift_sliding_feet(out, side, lock_weights(contacts[side], blend, lead)[0], ground, scale, fps)
+    held = {side: lock_weights(contacts[side], blend, lead)[0] for side in LEGS}  # with the sideways lead
+    for _ in range(LIFT_PASSES):
+        ground = ground_line(out, fps)[0]  # the floor the planted (and lifted) feet now stand on
+        for side in LEGS:
+            _lift_sliding_feet(out, side, held[side], ground, scale, fps)
     return out.astype(np.float32), contacts
 
 
@@ -297,14 +301,14 @@ def _lift_sliding_feet(out, side, locked, ground, scale, fps):
     step = np.zeros(len(out))
     step[1:] = np.abs(np.diff(x))
     step[:-1] = np.maximum(step[:-1], step[1:])  # a frame moves if it leaves or arrives fast
-    sliding = (locked <= 0) & (sole < STEP_CLEARANCE * scale) & (step > SLIDE_SPEED * scale * REFERENCE_FPS / fps)
+    sliding = (locked < 1) & (sole < STEP_CLEARANCE * scale) & (step > SLIDE_SPEED * scale * REFERENCE_FPS / fps)
     ramp = _frames_at(RAMP_FRAMES, fps)
     lift = np.zeros(len(out))
     for a, b in _runs(sliding):
         frames = np.arange(max(0, a - ramp), min(len(out), b + ramp))
         up = _smoothstep(np.minimum(frames - (a - ramp) + 1, (b + ramp) - frames) / float(ramp + 1))
         lift[frames] = np.maximum(lift[frames], up * np.maximum(STEP_CLEARANCE * scale - sole[frames], 0.0))
-    lift *= locked <= 0  # a held or easing foot follows its lock
+    lift *= 1.0 - np.clip(locked, 0.0, 1.0)  # a held foot follows its lock, an easing one partly
     if not lift.any():
         return
     ankle_before = out[:, ankle].copy()

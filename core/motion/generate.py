@@ -1,6 +1,6 @@
 """From a duration, a style timeline and a seed to a sequence of 2D poses:
 GP noise -> numpy generator -> output filter -> body units -> joint-angle equaliser ->
-planted feet -> beat sync or resampling to the requested fps."""
+beat sync or resampling to the requested fps -> planted feet."""
 
 import math
 from dataclasses import dataclass
@@ -11,7 +11,7 @@ from ..data import normalise
 from ..errors import DanceError
 from ..music.timeline import frame_styles, step_styles
 from ..skeleton import MID_HIP
-from .beat_sync import sync_poses
+from .beat_sync import sample_poses, sync_times
 from .equaliser import equalise as equalise_angles
 from .foot_contact import lock_feet
 from .latent import sample_gp_noise
@@ -122,15 +122,27 @@ def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foo
             # the hip-path curve carries the whole body, planted feet too: their contacts are
             # found on the equalised dance back on the network's own hip path, then held
             planted = poses + (hips - poses[:, MID_HIP])[:, None, :]
-    if foot_lock:
-        poses, _ = lock_feet(poses, model_fps, contacts_from=planted)
     n_out = max(1, int(round(duration * fps_out)))
-    beat_times, synced, report = _beat_times(beats), None, None
+    beat_times, times, report = _beat_times(beats), None, None
     if beat_times is not None and beat_sync:
-        synced, report = sync_poses(poses, model_fps, n_out, fps_out, duration, beat_times,
-                                    [s.start for s in segments[1:]], getattr(beats, "meter", 4),
-                                    getattr(beats, "downbeats", None))
-    poses = (synced if synced is not None else resample_frames(poses, model_fps, fps_out, n_out)).astype(np.float32)
+        # the warp is planned on the dance with its feet planted (its accents are those that
+        # ship), then the unplanted dance is warped and its feet planted at the output's pace
+        planned = lock_feet(poses, model_fps, contacts_from=planted)[0] if foot_lock else poses
+        times, report = sync_times(planned, model_fps, n_out, fps_out, duration, beat_times,
+                                   [s.start for s in segments[1:]], getattr(beats, "meter", 4),
+                                   getattr(beats, "downbeats", None))
+
+    def to_output(frames):
+        if times is not None:
+            return sample_poses(frames, model_fps, times)
+        return resample_frames(frames, model_fps, fps_out, n_out)
+
+    poses = to_output(poses)
+    if foot_lock:
+        # after the warp: it plays stretches up to 1.25 x as fast, and a foot gliding slowly
+        # enough to pass for planted at the model's pace skated in the frames that shipped
+        poses, _ = lock_feet(poses, fps_out, contacts_from=None if planted is None else to_output(planted))
+    poses = poses.astype(np.float32)
     return Dance(
         poses=poses,
         styles=frame_styles(segments, n_out, fps_out, runtime.style_names),

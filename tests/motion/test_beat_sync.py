@@ -135,8 +135,10 @@ def test_exact_length_and_style_boundaries_kept(shipped):
     src = generate_dance(shipped, 14.3, 1, segs, fps=24.0, beats=beats, beat_sync=False).poses
     warp, _ = bs.plan_warp(src, 24.0, 14.3, beats, 30.0, boundaries=[6.0])
     np.testing.assert_allclose(warp.source_time([0.0, 6.0, 14.3]), [0.0, 6.0, 14.3], atol=1e-12)
-    # frames at the fixed points are the unsynchronised ones
-    np.testing.assert_allclose(dance.poses[[0, 180]], plain.poses[[0, 180]], atol=1e-5)
+    # frames at the fixed points are the unsynchronised ones (before the feet are planted:
+    # that runs on the frames that ship, whose pace the warp changed around them)
+    loose, loose_plain = (generate_dance(shipped, 14.3, 1, segs, fps=30, beats=b, foot_lock=False) for b in (beats, None))
+    np.testing.assert_allclose(loose.poses[[0, 180]], loose_plain.poses[[0, 180]], atol=1e-5)
 
 
 def test_same_seed_same_dance(shipped):
@@ -181,3 +183,19 @@ def test_cli_beat_sync_on_off_and_beats_in_the_file(tmp_path):
     assert outs["on"][0].shape == outs["off"][0].shape == (96, 25, 2)
     assert np.abs(outs["on"][0] - outs["off"][0]).max() > 1e-3
     assert np.abs(outs["on"][1][:, None] - truth[None]).min(axis=1).max() < 0.03
+
+
+def test_planted_feet_stay_planted_in_the_synced_frames_that_ship(shipped):
+    """The user's view: the shipped generator on a 120 BPM song, synced to its beats (the
+    warp plays stretches up to 1.25 x as fast): feet on the floor do not slide. Planting
+    the feet before the warp left ballet's sliding on 1.7 % of its floor frames."""
+    from core.cli.bench import synth_song
+    from core.metrics.feet import foot_skating_2d
+
+    beats = track(synth_song(20.0, RATE, seed=0), RATE)
+    for style in ("ballet", "salsa"):
+        feet = [foot_skating_2d(generate_dance(shipped, 20.0, seed, single_style(20.0, style), fps=FPS, beats=beats).poses,
+                                FPS) for seed in range(8)]
+        floor = sum(f["contact_frames"] for f in feet)
+        assert floor > 200, style
+        assert sum(f["skating_frames"] for f in feet) <= 0.01 * floor, style

@@ -3,7 +3,7 @@ import pytest
 from support import STANDING
 
 from core.metrics.feet import foot_skating_2d
-from core.motion.foot_contact import BLEND_FRAMES, LAND_FRAMES, carry_knee, contact_frames, lock_feet
+from core.motion.foot_contact import BLEND_FRAMES, LAND_FRAMES, RAMP_FRAMES, carry_knee, contact_frames, lock_feet
 from core.skeleton import JOINT_INDEX as J
 
 FPS = 24.0
@@ -62,9 +62,10 @@ def test_a_foot_in_the_air_is_not_locked():
     contacts = contact_frames(poses, FPS)
     assert not contacts["right"][42:54].any()  # lifted 0.6 torso lengths: a step, not a plant
     out, locked = lock_feet(poses, FPS)
-    # frames further from any plant than the ease (LAND_FRAMES + BLEND_FRAMES) are left alone
+    # frames further from any plant than the ease (LAND_FRAMES + BLEND_FRAMES) and the ramp of
+    # a lift out of it (a foot sliding low in the ease is lifted) are left alone
     plants = np.nonzero(locked["right"])[0]
-    reach = LAND_FRAMES + BLEND_FRAMES
+    reach = LAND_FRAMES + BLEND_FRAMES + RAMP_FRAMES
     free = np.array([np.abs(plants - f).min() > reach for f in range(len(poses))])
     assert free[42:54].any()
     np.testing.assert_allclose(out[free][:, RIGHT_FOOT], poses[free][:, RIGHT_FOOT], atol=1e-6)
