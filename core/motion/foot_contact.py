@@ -41,6 +41,7 @@ RAMP_FRAMES = 2  # at 24 fps: the lift eases in and out over this many frames ei
 LIFT_PASSES = 2  # lifting feet raises the running ground line they are measured from: lift again from it
 REACH = 0.98  # of thigh + shin: a lock further from the hip than this is out of reach
 MAX_DRIFT = 0.4  # torso lengths: a "plant" that slides further becomes two plants with a step between
+SHORT_PLANT_FRAMES = 6  # a touch this short is held whole however far it slid: a landing, not two steps
 GROUND_WINDOW_SECONDS = 2.0
 GROUND_PERCENTILE = 5.0
 REFERENCE_FPS = 24.0
@@ -125,7 +126,8 @@ def contact_frames(poses, fps, height=CONTACT_HEIGHT, speed=CONTACT_SPEED, line=
             if b - a < min_frames:
                 contact[a:b] = False
         _grow_while_near(contact, near)
-        _split_drifting_plants(contact, x, MAX_DRIFT * scale, _frames_at(SPLIT_STEP_FRAMES, fps, least=2))
+        _split_drifting_plants(contact, x, MAX_DRIFT * scale, _frames_at(SPLIT_STEP_FRAMES, fps, least=2),
+                               _frames_at(SHORT_PLANT_FRAMES, fps))
         for a, b in _runs(contact):
             if b - a < min_frames:
                 contact[a:b] = False
@@ -133,10 +135,12 @@ def contact_frames(poses, fps, height=CONTACT_HEIGHT, speed=CONTACT_SPEED, line=
     return out
 
 
-def _split_drifting_plants(contact, x, max_drift, step_frames):
+def _split_drifting_plants(contact, x, max_drift, step_frames, short_frames=0):
     """In place: a contact whose foot drifts more than `max_drift` from where the plant
     began ends there, and the next plant starts `step_frames` later (the foot steps over)."""
     for a, b in _runs(contact):
+        if b - a <= short_frames:
+            continue
         start = a
         i = a
         while i < b:
@@ -148,7 +152,7 @@ def _split_drifting_plants(contact, x, max_drift, step_frames):
             i += 1
 
 
-def _split_unreachable_plants(contact, hip, ankle, reach, step_frames, min_frames, rounds=8):
+def _split_unreachable_plants(contact, hip, ankle, reach, step_frames, min_frames, short_frames=0, rounds=8):
     """In place: where the hip moves so far that the leg cannot reach the plant's lock (the
     ankle's mean position over the plant), the plant ends and the foot steps
     (`step_frames` unplanted) to a new one. Returns whether anything changed."""
@@ -156,6 +160,8 @@ def _split_unreachable_plants(contact, hip, ankle, reach, step_frames, min_frame
     for _ in range(rounds):
         again = False
         for a, b in _runs(contact):
+            if b - a <= short_frames:
+                continue
             lock = ankle[a:b].mean(axis=0)
             out_of_reach = np.nonzero(np.linalg.norm(hip[a:b] - lock, axis=-1) > reach[a:b])[0]
             if not len(out_of_reach):
@@ -251,7 +257,7 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES, contacts_from=None):
         leg = np.full(len(out), np.percentile(thigh + shin, 95))
         if _split_unreachable_plants(contacts[side], out[:, hip], out[:, ankle], REACH * leg,
                                      _frames_at(SPLIT_STEP_FRAMES, fps, least=2),
-                                     _frames_at(MIN_CONTACT_FRAMES, fps, least=2)):
+                                     _frames_at(MIN_CONTACT_FRAMES, fps, least=2), _frames_at(SHORT_PLANT_FRAMES, fps)):
             weight, owner, runs = lock_weights(contacts[side], blend)
             if not runs:
                 continue

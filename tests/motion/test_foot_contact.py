@@ -3,7 +3,15 @@ import pytest
 from support import STANDING
 
 from core.metrics.feet import foot_skating_2d
-from core.motion.foot_contact import BLEND_FRAMES, LAND_FRAMES, RAMP_FRAMES, carry_knee, contact_frames, lock_feet
+from core.motion.foot_contact import (
+    BLEND_FRAMES,
+    LAND_FRAMES,
+    RAMP_FRAMES,
+    SHORT_PLANT_FRAMES,
+    carry_knee,
+    contact_frames,
+    lock_feet,
+)
 from core.skeleton import JOINT_INDEX as J
 
 FPS = 24.0
@@ -77,10 +85,11 @@ def test_fast_sweep_low_over_the_floor_is_not_a_plant():
     assert not contact_frames(poses, FPS)["left"].any()
 
 
-def test_a_quick_slide_along_the_floor_becomes_a_step_in_the_air():
+def test_a_foot_landing_while_it_travels_is_held_where_it_lands():
     """The left foot swings in the air, touches the floor for 6 frames while it travels
-    half a torso length, and swings on: too far to hold as a plant, so it must not slide
-    along the floor either: it is lifted there, along its own path sideways."""
+    half a torso length, and swings on: a landing. It is held where it touches down (held
+    whole, though it slid further than a plant may drift: lifting it instead failed where
+    landings are the lowest points around, as in ballet's leaps) and moves in the air."""
     poses = front_view(72)
     t = np.arange(72)
     poses[:, LEFT_FOOT, 0] += (0.5 * np.clip((t - 34) / 6.0, 0.0, 1.0))[:, None]
@@ -89,12 +98,13 @@ def test_a_quick_slide_along_the_floor_becomes_a_step_in_the_air():
     poses[:, J["LKnee"], 1] += np.where(down, 0.0, 0.15)
     before = foot_skating_2d(poses, FPS)
     out, contacts = lock_feet(poses, FPS)
-    assert before["skating_frames"] >= 4 and not contacts["left"].any()
-    assert foot_skating_2d(out, FPS)["skating_frames"] == 0
-    lift = out[:, J["LHeel"], 1] - poses[:, J["LHeel"], 1]
-    assert 0.05 < lift[35:40].min() and lift.max() < 0.1  # off the floor by about the step clearance
-    assert np.abs(lift[:30]).max() < 1e-6 and np.abs(lift[45:]).max() < 1e-6  # in the air it was left be
-    np.testing.assert_allclose(out[:, LEFT_FOOT, 0], poses[:, LEFT_FOOT, 0], atol=1e-6)  # same path sideways
+    assert before["skating_frames"] >= 4 and foot_skating_2d(out, FPS)["skating_frames"] == 0
+    held = np.nonzero(contacts["left"])[0]
+    assert held.min() <= 35 and held.max() >= 38 and held.max() - held.min() <= SHORT_PLANT_FRAMES
+    assert np.ptp(out[held][:, LEFT_FOOT, 0], axis=0).max() < 1e-6  # still while it is down
+    reach = LAND_FRAMES + BLEND_FRAMES + RAMP_FRAMES
+    far = (t < held.min() - reach) | (t > held.max() + reach)
+    np.testing.assert_allclose(out[far][:, LEFT_FOOT], poses[far][:, LEFT_FOOT], atol=1e-6)  # in the air, left be
     np.testing.assert_allclose(out[:, RIGHT_FOOT, 0], poses[:, RIGHT_FOOT, 0], atol=1e-6)  # the still foot stays
 
 
