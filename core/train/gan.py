@@ -69,7 +69,8 @@ CANDIDATES = 8  # noise samples searched per real clip by the "nearest" L1 term
 # also the trainer's defaults for these settings
 SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "judge_mode": "frozen",
                                 "jerk_weight": 0.0, "spectrum_weight": 0.0, "output_filter_share": 0.0,
-                                "motion_weight": 0.0, "context_steps": 0, "split": "random"}
+                                "motion_weight": 0.0, "context_steps": 0, "split": "random",
+                                "spread_weight": 0.0}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -133,6 +134,10 @@ def add_train_parser(sub):
     p.add_argument("--motion-weight", type=float, default=0.0,
                    help="weight of an extra generator loss: mean |log| ratio of the generated clips' per-joint "
                         "speed and motion amplitude to the style's real ones (batch means per style); 0 = off")
+    p.add_argument("--spread-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: how the generated clips' per-joint speeds spread "
+                        "across clips against the style's real spread (sorted per-clip speeds against the real "
+                        "quantiles at the same ranks, mean |log| ratio); 0 = off")
     p.add_argument("--context-steps", type=int, default=0,
                    help="generate this many extra latent steps (16 frames each) before and after every training "
                         "clip and score only the middle 64 frames, so training sees motion away from the clip's "
@@ -290,6 +295,53 @@ def motion_mismatch(torch, fake, styles, reference):
     return torch.stack(terms).mean()
 
 
+SPREAD_QUANTILES = 101  # quantiles of the real per-clip speeds kept per style and joint
+
+
+def style_speed_quantiles(torch, windows, styles, num_styles, chunk=1024):
+    """(num_styles, SPREAD_QUANTILES, 25): per style, quantiles 0..1 of the real clips' mean
+    speed per joint (motion_statistics); a style without windows gets ones."""
+    speeds = []
+    for start in range(0, len(windows), chunk):
+        speeds.append(motion_statistics(torch, torch.from_numpy(windows[start:start + chunk]))[0].double())
+    speed = torch.cat(speeds)
+    ids = torch.from_numpy(np.asarray(styles))
+    levels = torch.linspace(0.0, 1.0, SPREAD_QUANTILES, dtype=torch.float64)
+    out = torch.ones(num_styles, SPREAD_QUANTILES, windows.shape[2], dtype=torch.float64)
+    for s in range(num_styles):
+        mine = speed[ids == s]
+        if len(mine):
+            out[s] = torch.quantile(mine, levels, dim=0)
+    return out.float()
+
+
+def speed_spread_mismatch(torch, fake, styles, quantiles):
+    """The spread term (--spread-weight): for each style with at least two clips in the batch,
+    the clips' mean speed per joint, sorted, against the real quantiles at the same ranks
+    ((k + 0.5) / n, linear between stored quantiles): mean |log| ratio, averaged over the
+    styles present. The motion term matches the batch mean only: real pop stands still in
+    most clips and moves a lot in a few, and a dance that moves moderately in every clip has
+    the same mean (measured: generated pop's median ankle kinetic energy 8 x the real one's)."""
+    speed, _ = motion_statistics(torch, fake)
+    grid = quantiles.shape[1] - 1
+    terms = []
+    for s in torch.unique(styles):
+        mine = speed[styles == s]
+        n = len(mine)
+        if n < 2:
+            continue
+        ordered = torch.sort(mine, dim=0).values
+        position = (torch.arange(n, dtype=torch.float32, device=fake.device) + 0.5) / n * grid
+        low = position.floor().long().clamp(max=grid - 1)
+        frac = (position - low.float())[:, None]
+        table = quantiles[s]
+        target = (1.0 - frac) * table[low] + frac * table[low + 1]
+        terms.append(torch.log(ordered / target.clamp(min=1e-6)).abs().mean())
+    if not terms:
+        return fake.sum() * 0.0
+    return torch.stack(terms).mean()
+
+
 def limb_noise(rng, batch, frames):
     """Smooth GP displacements (batch, frames, 25, 2) on elbow/wrist and knee/ankle pairs."""
     out = np.zeros((batch, frames, 25, 2), dtype=np.float32)
@@ -364,6 +416,10 @@ class GanTrainer:
         if self.config["motion_weight"] > 0:
             self.motion_reference = tuple(r.to(self.device) for r in style_motion_reference(
                 torch, self.windows, self.styles, len(style_names)))
+        self.spread_reference = None
+        if self.config.get("spread_weight", 0.0) > 0:
+            self.spread_reference = style_speed_quantiles(torch, self.windows, self.styles,
+                                                          len(style_names)).to(self.device)
         self.spectrum_reference = None
         if self.config["spectrum_weight"] > 0:
             self.spectrum_reference = style_spectra(torch, self.windows, self.styles, len(style_names),
@@ -499,6 +555,10 @@ class GanTrainer:
             motion = motion_mismatch(torch, fake, frame_styles[:, 0], self.motion_reference)
             g_loss = g_loss + self.config["motion_weight"] * motion
             losses["motion"] = motion.item()
+        if self.spread_reference is not None:
+            spread = speed_spread_mismatch(torch, fake, frame_styles[:, 0], self.spread_reference)
+            g_loss = g_loss + self.config["spread_weight"] * spread
+            losses["spread"] = spread.item()
         g_loss.backward()
         self.g_opt.step()
         bad = [k for k, v in losses.items() if not math.isfinite(v)]
@@ -698,7 +758,8 @@ def run(args):
     if args.threads:
         torch.set_num_threads(args.threads)
     for option, weight in (("--style-weight", args.style_weight), ("--jerk-weight", args.jerk_weight),
-                           ("--spectrum-weight", args.spectrum_weight), ("--motion-weight", args.motion_weight)):
+                           ("--spectrum-weight", args.spectrum_weight), ("--motion-weight", args.motion_weight),
+                           ("--spread-weight", args.spread_weight)):
         if weight < 0:
             raise DanceError(f"{option} must be 0 (off) or positive, got {weight}")
     if args.judge_mode != "frozen" and args.style_weight <= 0:
@@ -730,6 +791,7 @@ def run(args):
         "jerk_weight": args.jerk_weight,
         "spectrum_weight": args.spectrum_weight, "output_filter_share": args.output_filter_share,
         "motion_weight": args.motion_weight, "context_steps": args.context_steps, "split": args.split,
+        "spread_weight": args.spread_weight,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

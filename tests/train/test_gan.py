@@ -20,6 +20,8 @@ from core.train.gan import (
     save_checkpoint,
     style_motion_reference,
     spectrum_mismatch,
+    speed_spread_mismatch,
+    style_speed_quantiles,
     style_spectra,
     velocity_band_power,
 )
@@ -292,6 +294,42 @@ def test_training_with_the_motion_term_moves_the_dance_at_the_real_speed():
     assert after < before - 0.2, (before, after)
 
 
+def bimodal_style(count=40, seed=0):
+    """One style whose clips either stand nearly still or move a lot (like real pop), as
+    (windows, styles); and clips that all move at one moderate speed, with the same mean."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 2 * np.pi, 64)[None, :, None, None]
+    phase = rng.uniform(0, 6, (count, 1, 25, 2))
+    gain = np.where(np.arange(count) % 4 == 0, 1.0, 0.02)[:, None, None, None]  # a quarter of the clips move
+    windows = (gain * np.sin(t + phase)).astype(np.float32)
+    even = (gain.mean() * np.sin(t + phase)).astype(np.float32)
+    return windows, np.zeros(count, dtype=np.int64), even
+
+
+def test_spread_term_tells_moving_in_every_clip_from_moving_in_a_few():
+    windows, styles, even = bimodal_style()
+    quantiles = style_speed_quantiles(torch, windows, styles, 1)
+    labels = torch.from_numpy(styles)
+    real, moderate = torch.from_numpy(windows), torch.from_numpy(even).requires_grad_(True)
+    same_mean = style_motion_reference(torch, windows, styles, 1)
+    # the motion term (batch means) barely tells them apart; the spread term does
+    assert abs(motion_mismatch(torch, real, labels, same_mean).item()
+               - motion_mismatch(torch, moderate, labels, same_mean).item()) < 0.1
+    assert speed_spread_mismatch(torch, real, labels, quantiles).item() < 0.05
+    spread = speed_spread_mismatch(torch, moderate, labels, quantiles)
+    assert spread.item() > 1.0
+    spread.backward()
+    assert torch.isfinite(moderate.grad).all() and moderate.grad.abs().sum() > 0
+    one_clip = speed_spread_mismatch(torch, real[:1], labels[:1], quantiles)
+    assert one_clip.item() == 0.0  # one clip of a style has no spread to compare
+
+
+def test_training_with_the_spread_term_reports_it_and_stays_finite():
+    losses_plain, losses, _, spread = trained_with_and_without({"spread_weight": 10.0}, epochs=1)
+    assert "spread" in losses and "spread" not in losses_plain
+    assert np.isfinite(losses["spread"]) and torch.isfinite(spread).all()
+
+
 def test_output_filter_is_the_generators_last_layer_and_removes_its_shake():
     losses_plain, _, plain, filtered = trained_with_and_without({"output_filter_share": 0.99}, epochs=1)
     assert high_band_share(filtered) < 0.2 * high_band_share(plain)
@@ -320,7 +358,7 @@ def test_default_training_has_no_filter_and_no_motion_term():
     assert "output_filter.taps" not in trainer.G.state_dict()
 
 
-@pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight", "--motion-weight"])
+@pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight", "--motion-weight", "--spread-weight"])
 def test_negative_loss_weight_is_one_clear_line(tmp_path, option):
     cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
            option, "-1"]
