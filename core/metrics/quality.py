@@ -6,9 +6,10 @@ The bounds are the motion-quality issue's "done when": kinetic FID <= 1.5 x floo
 0.85-1.15 x real, jerk 0.6-1.3 x real, foot skating <= max(1.5 x real, real + 0.03),
 style recognised >= 0.8 (pop: at least its real ceiling), no copying. The floor is the
 kinetic FID of the training trials' windows against the held-out ones (real vs real,
-different trials); both FIDs are medians over KFID_DRAWS same-size subsamples. The two classifiers: the evaluation's ST-GCN (core.metrics
-stgcn_features) and a linear model on limb-orientation histograms
-(core.metrics.independent), both trained on the training trials only. Beside the copy
+different trials); both FIDs are medians over KFID_DRAWS same-size subsamples. The two
+classifiers: the evaluation's ST-GCN (core.metrics stgcn_features) and a linear model on
+limb-orientation histograms (core.metrics.independent), both trained on the training
+trials only. Beside the copy
 check, "replicas": the share of generated windows closer to a training window than the
 closest 1% of pairs of windows from two different real trials are (memorisation)."""
 

@@ -245,6 +245,7 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES, contacts_from=None):
         contacts = contact_frames(np.asarray(contacts_from, dtype=np.float64), fps)
     blend = _frames_at(blend, fps)
     lead = _frames_at(LAND_FRAMES, fps)
+    held = {side: np.zeros(len(out)) for side in LEGS}  # how much each foot follows a lock (sideways lead)
     for side in LEGS:
         weight, owner, runs = lock_weights(contacts[side], blend)
         if not runs:
@@ -266,6 +267,7 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES, contacts_from=None):
         # the foot stops moving sideways LAND_FRAMES before it comes down and after it lifts
         # off: easing both ways at once slid a low foot into its plant
         across, across_owner, _ = lock_weights(contacts[side], blend, lead)
+        held[side] = across
         frames = np.nonzero(across > 0)[0]
         rows = frames[:, None]
         for axis, (w, who) in enumerate(((across, across_owner), (weight, owner))):  # x early, y on time
@@ -287,7 +289,6 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES, contacts_from=None):
         pull = np.where(dist > longest, (dist - longest) / np.maximum(dist, 1e-9), 0.0)[:, None] * reach
         out[frames[:, None], moving] -= pull[:, None, :]
         out[frames, knee] = carry_knee(out[frames, hip], out[frames, knee], ankle_before[frames], out[frames, ankle])
-    held = {side: lock_weights(contacts[side], blend, lead)[0] for side in LEGS}  # with the sideways lead
     for _ in range(LIFT_PASSES):
         ground = ground_line(out, fps)[0]  # the floor the planted (and lifted) feet now stand on
         for side in LEGS:
@@ -296,11 +297,12 @@ def lock_feet(poses, fps, blend=BLEND_FRAMES, contacts_from=None):
 
 
 def _lift_sliding_feet(out, side, locked, ground, scale, fps):
-    """In place: where a free foot (`locked` 0) slides along the floor (its sole within
-    STEP_CLEARANCE of the ground, moving sideways faster than SLIDE_SPEED), it steps
-    instead: lifted to STEP_CLEARANCE over the slide, easing up and down over RAMP_FRAMES
-    either side, the knee carried along. These are the plants too short or too fast to
-    hold (a foot flat on the floor for 2-7 frames while it travels half a torso length)."""
+    """In place: where a foot not fully held (`locked` below 1) slides along the floor (its
+    sole within STEP_CLEARANCE of the ground, moving sideways faster than SLIDE_SPEED), it
+    steps instead: lifted to STEP_CLEARANCE over the slide, easing up and down over
+    RAMP_FRAMES either side, the knee carried along; in a lock's ease the lift is scaled by
+    how free the foot is. These are the touches contact_frames does not plant (a foot low
+    and fast between plants, or sliding into one)."""
     hip, knee, ankle, moving = _leg(side)
     sole = out[:, SOLES[side], 1].max(axis=1) - ground
     x = out[:, SOLES[side], 0].mean(axis=1)

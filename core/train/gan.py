@@ -417,7 +417,7 @@ class GanTrainer:
             self.motion_reference = tuple(r.to(self.device) for r in style_motion_reference(
                 torch, self.windows, self.styles, len(style_names)))
         self.spread_reference = None
-        if self.config.get("spread_weight", 0.0) > 0:
+        if self.config["spread_weight"] > 0:
             self.spread_reference = style_speed_quantiles(torch, self.windows, self.styles,
                                                           len(style_names)).to(self.device)
         self.spectrum_reference = None
