@@ -18,7 +18,12 @@ def add_parser(sub):
 
 
 def run(args):
-    from ..motion.models import Generator, architecture_of, filter_taps_of
+    from ..motion.models import (
+        Generator,
+        architecture_of,
+        filter_taps_of,
+        has_style_norms,
+    )
     from ..train.average import average_states, recalibrate_generator
     from ..train.export import export_generator, filter_description
     from ..train.gan import SETTINGS_BEFORE_THEY_EXISTED, load_checkpoint
@@ -30,12 +35,13 @@ def run(args):
     config = state["config"]
     for path, other in zip(args.checkpoint, states):
         if other["style_names"] != state["style_names"] or architecture_of(other["G"]) != architecture_of(state["G"]) \
-                or other["config"].get("width") != config.get("width"):
-            raise DanceError(f"{path} holds a different generator than {args.checkpoint[-1]} (styles, width or "
-                             "architecture): average checkpoints of one run only")
+                or other["config"].get("width") != config.get("width") \
+                or has_style_norms(other["G"]) != has_style_norms(state["G"]):
+            raise DanceError(f"{path} holds a different generator than {args.checkpoint[-1]} (styles, width, "
+                             "architecture or style norms): average checkpoints of one run only")
     taps = filter_taps_of(state["G"])
     generator = Generator(len(state["style_names"]), width=config["width"], version=architecture_of(state["G"]),
-                          filter_taps=taps)
+                          filter_taps=taps, style_norms=has_style_norms(state["G"]))
     try:
         generator.load_state_dict(average_states([s["G"] for s in states]) if len(states) > 1 else state["G"])
     except ValueError as exc:
@@ -48,6 +54,8 @@ def run(args):
              ("seed", "batch_size", "windows_per_epoch", "stride") if k in config}}
     # which trials it never saw: evaluations and the equaliser's fit read this
     extra["training"]["split"] = config.get("split", SETTINGS_BEFORE_THEY_EXISTED["split"])
+    if config.get("tune_style"):  # only this style's embedding (and style norms) moved from the parent
+        extra["training"]["tuned_style"] = config["tune_style"]
     if len(states) > 1:
         extra["averaged_epochs"] = epochs
     if len(states) > 1 or args.recalibrate:

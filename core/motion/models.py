@@ -68,7 +68,8 @@ class STGCNBlock(nn.Module):
     conv, BN, residual, LeakyReLU. `padded=False` shortens time by kernel-1 (used by the
     discriminator); its residual is then a mean over the same temporal window."""
 
-    def __init__(self, c_in, c_out, num_nodes, kernel_t, padded=True, final_activation=True, node_bias=False):
+    def __init__(self, c_in, c_out, num_nodes, kernel_t, padded=True, final_activation=True, node_bias=False,
+                 num_styles=0):
         super().__init__()
         self.c_out = c_out
         self.kernel_t = kernel_t
@@ -86,15 +87,32 @@ class STGCNBlock(nn.Module):
             self.residual = None
         else:
             self.residual = nn.Sequential(nn.Conv2d(c_in, c_out, kernel_size=1), nn.BatchNorm2d(c_out))
+        # style norms: a gain and a bias per style and channel after each batch norm (bn1, bn2,
+        # the residual's), conditional batch norm; identity at the start
+        norms = 2 if self.residual is None else 3
+        self.style_gain = nn.Parameter(torch.ones(norms, num_styles, c_out)) if num_styles else None
+        self.style_bias = nn.Parameter(torch.zeros(norms, num_styles, c_out)) if num_styles else None
 
-    def forward(self, x):
+    def _styled(self, x, norm, styles):
+        """x (B, C, T, V) after batch norm `norm`, styles (B, T) -> with the styles' gains and biases."""
+        if self.style_gain is None:
+            return x
+        gain = self.style_gain[norm][styles].permute(0, 2, 1)[..., None]  # (B, C, T, 1)
+        bias = self.style_bias[norm][styles].permute(0, 2, 1)[..., None]
+        return x * gain + bias
+
+    def forward(self, x, styles=None):
+        """`styles` (B, T) at this block's frame rate: needed when it has style norms."""
+        if self.style_gain is not None and styles is None:
+            raise ValueError("this block has style norms: give the style of every frame")
         b, _, t, v = x.shape
         y = self.gcn(x).view(b, K_PARTITIONS, self.c_out, t, v)
         y = torch.einsum("bkctj,kij->bcti", y, self.A)
         if self.node_bias is not None:
             y = y + self.node_bias
-        y = self.bn2(self.tcn(self.act(self.bn1(y))))
-        res = x if self.residual is None else self.residual(x)
+        y = self.act(self._styled(self.bn1(y), 0, styles))
+        y = self._styled(self.bn2(self.tcn(y)), 1, styles)
+        res = x if self.residual is None else self._styled(self.residual(x), 2, styles)
         if not self.padded and self.kernel_t > 1:
             res = nn.functional.avg_pool2d(res, kernel_size=(self.kernel_t, 1), stride=1)
         y = y + res
@@ -125,7 +143,7 @@ class Generator(nn.Module):
     """GP noise (B, C_noise, T) + style id per latent step (B, T) -> poses (B, 16T, 25, 2).
     With `filter_taps` (styles, K) the output passes through the fixed OutputFilter."""
 
-    def __init__(self, num_styles, width=1.0, version=ARCHITECTURE_VERSION, filter_taps=None):
+    def __init__(self, num_styles, width=1.0, version=ARCHITECTURE_VERSION, filter_taps=None, style_norms=False):
         super().__init__()
         if version not in ARCHITECTURE_VERSIONS:
             raise ValueError(f"the torch Generator builds architecture versions {ARCHITECTURE_VERSIONS}, not {version}")
@@ -134,36 +152,43 @@ class Generator(nn.Module):
         self.num_styles = num_styles
         self.width = width
         self.version = version
+        self.style_norms = bool(style_norms)
         self.noise_channels = c(512)
         self.style_embedding = nn.Embedding(num_styles, c(512))
-        self.block1 = STGCNBlock(self.noise_channels + c(512), c(512), 1, 1, node_bias=True)
+        styled = num_styles if style_norms else 0
+
+        def block(*shape, **options):
+            return STGCNBlock(*shape, node_bias=True, num_styles=styled, **options)
+
+        self.block1 = block(self.noise_channels + c(512), c(512), 1, 1)
         self.up1_3 = GraphSampling(1, 3, gain(c(512)))
-        self.block2 = STGCNBlock(c(512), c(256), 3, 1, node_bias=True)
+        self.block2 = block(c(512), c(256), 3, 1)
         self.tup1 = nn.ConvTranspose2d(c(256), c(256), kernel_size=(2, 1), stride=(2, 1))
-        self.block3 = STGCNBlock(c(256), c(128), 3, 1, node_bias=True)
+        self.block3 = block(c(256), c(128), 3, 1)
         self.drop3 = nn.Dropout(0.5)
         self.tup2 = nn.ConvTranspose2d(c(128), c(128), kernel_size=(2, 1), stride=(2, 1))
         self.up3_11 = GraphSampling(3, 11, gain(c(128)))
-        self.block4 = STGCNBlock(c(128), c(64), 11, 3, node_bias=True)
+        self.block4 = block(c(128), c(64), 11, 3)
         self.tup3 = nn.ConvTranspose2d(c(64), c(64), kernel_size=(2, 1), stride=(2, 1))
-        self.block5 = STGCNBlock(c(64), c(32), 11, 3, node_bias=True)
+        self.block5 = block(c(64), c(32), 11, 3)
         self.drop5 = nn.Dropout(0.5)
         self.tup4 = nn.ConvTranspose2d(c(32), c(32), kernel_size=(2, 1), stride=(2, 1))
         self.up11_25 = GraphSampling(11, 25, gain(c(32)))
-        self.block6 = STGCNBlock(c(32), c(16), 25, 7, node_bias=True)
-        self.out = STGCNBlock(c(16), 2, 25, 7, final_activation=False, node_bias=True)
+        self.block6 = block(c(32), c(16), 25, 7)
+        self.out = block(c(16), 2, 25, 7, final_activation=False)
         self.output_filter = None if filter_taps is None else OutputFilter(filter_taps)
 
     def forward(self, noise, step_styles):
         style = self.style_embedding(step_styles).permute(0, 2, 1)  # (B, E, T)
         x = torch.cat([noise, style], dim=1).unsqueeze(-1)  # (B, C, T, 1)
-        x = self.block1(x)
-        x = self.block2(self.up1_3(x))
-        x = self.drop3(self.block3(self.tup1(x)))
-        x = self.block4(self.up3_11(self.tup2(x)))
-        x = self.drop5(self.block5(self.tup3(x)))
-        x = self.block6(self.up11_25(self.tup4(x)))
-        x = self.out(x)  # (B, 2, 16T, 25)
+        at = {r: step_styles.repeat_interleave(r, dim=1) for r in (1, 2, 4, 8, 16)} if self.style_norms else {}
+        x = self.block1(x, at.get(1))
+        x = self.block2(self.up1_3(x), at.get(1))
+        x = self.drop3(self.block3(self.tup1(x), at.get(2)))
+        x = self.block4(self.up3_11(self.tup2(x)), at.get(4))
+        x = self.drop5(self.block5(self.tup3(x), at.get(8)))
+        x = self.block6(self.up11_25(self.tup4(x)), at.get(16))
+        x = self.out(x, at.get(16))  # (B, 2, 16T, 25)
         poses = x.permute(0, 2, 3, 1)
         if self.output_filter is not None:
             poses = self.output_filter(poses, step_styles.repeat_interleave(FRAMES_PER_STEP, dim=1))
@@ -209,6 +234,11 @@ class Discriminator(nn.Module):
 def architecture_of(generator_state):
     """The architecture version of a Generator state dict (v3 is the one with gains)."""
     return 3 if any(name.endswith("node_gain") for name in generator_state) else 2
+
+
+def has_style_norms(generator_state):
+    """Whether a Generator state dict has a gain and bias per style after its batch norms."""
+    return any(name.endswith("style_gain") for name in generator_state)
 
 
 def filter_taps_of(generator_state):

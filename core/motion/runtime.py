@@ -50,7 +50,7 @@ def _bn_shapes(prefix, channels):
     return {f"{prefix}.{k}": (channels,) for k in ("weight", "bias", "running_mean", "running_var")}
 
 
-def expected_shapes(width, num_styles, version=SUPPORTED_VERSIONS[-1]):
+def expected_shapes(width, num_styles, version=SUPPORTED_VERSIONS[-1], style_norms=False):
     shapes = {"style_embedding.weight": (num_styles, scaled(512, width))}
     for op in generator_plan(width):
         kind, name = op[0], op[1]
@@ -58,6 +58,9 @@ def expected_shapes(width, num_styles, version=SUPPORTED_VERSIONS[-1]):
             _, _, c_in, c_out, nodes, kt, _ = op
             if version >= 2:
                 shapes[f"{name}.node_bias"] = (1, c_out, 1, nodes)
+            if style_norms:  # a gain and a bias per style after bn1, bn2 (and the residual's batch norm)
+                norms = 2 if c_in == c_out else 3
+                shapes[f"{name}.style_gain"] = shapes[f"{name}.style_bias"] = (norms, num_styles, c_out)
             shapes[f"{name}.gcn.weight"] = (c_out * K_PARTITIONS, c_in, 1, 1)
             shapes[f"{name}.gcn.bias"] = (c_out * K_PARTITIONS,)
             shapes.update(_bn_shapes(f"{name}.bn1", c_out))
@@ -108,7 +111,8 @@ class GeneratorRuntime:
             raise DanceError(f"{path}: generator metadata lacks {exc}") from None
         self.noise_channels = scaled(512, self.width)
         self.version = int(meta.get("architecture_version", 1))
-        shapes = expected_shapes(self.width, len(self.style_names), self.version)
+        self.style_norms = bool(meta.get("style_norms", False))
+        shapes = expected_shapes(self.width, len(self.style_names), self.version, self.style_norms)
         filter_meta = meta.get("output_filter")
         if filter_meta:
             shapes["output_filter.taps"] = (len(self.style_names), int(filter_meta["taps"]))
@@ -174,11 +178,17 @@ class GeneratorRuntime:
                     mask = sampling_mask(v_in, v_out).transpose(0, 2, 1)
                 self._graph[name] = (p[f"{name}.weight"] * mask).sum(axis=0)
 
-    def _batchnorm(self, x, name):
+    def _batchnorm(self, x, name, styles=None, norm=0):
+        """x (T, V, C); with style norms, `styles` (T,) picks each frame's gain and bias."""
         scale, shift = self._bn[name]
+        block = name.split(".")[0]
+        if self.style_norms:
+            gain = self.p[f"{block}.style_gain"][norm][styles][:, None, :]  # (T, 1, C)
+            bias = self.p[f"{block}.style_bias"][norm][styles][:, None, :]
+            return x * (scale * gain) + (shift * gain + bias)
         return x * scale + shift
 
-    def _block(self, x, name, c_in, c_out, nodes, kt, final_activation):
+    def _block(self, x, name, c_in, c_out, nodes, kt, final_activation, styles=None):
         p = self.p
         t, v, _ = x.shape
         y = _matmul(x, self._mat[f"{name}.gcn"]) + p[f"{name}.gcn.bias"]
@@ -186,17 +196,17 @@ class GeneratorRuntime:
         y = np.einsum("tjkc,kij->tic", y, self._partitions[nodes], optimize=True)
         if self.version >= 2:
             y = y + self._node_bias[name]
-        y = _leaky(self._batchnorm(y, f"{name}.bn1"))
+        y = _leaky(self._batchnorm(y, f"{name}.bn1", styles, 0))
         pad = (kt - 1) // 2
         if pad:
             y = np.concatenate([np.zeros((pad, v, c_out), y.dtype), y, np.zeros((pad, v, c_out), y.dtype)])
         z = p[f"{name}.tcn.bias"] + sum(_matmul(y[k:k + t], w) for k, w in enumerate(self._mat[f"{name}.tcn"]))
-        z = self._batchnorm(z, f"{name}.bn2")
+        z = self._batchnorm(z, f"{name}.bn2", styles, 1)
         if c_in == c_out:
             res = x
         else:
             res = _matmul(x, self._mat[f"{name}.residual"]) + p[f"{name}.residual.0.bias"]
-            res = self._batchnorm(res, f"{name}.residual.1")
+            res = self._batchnorm(res, f"{name}.residual.1", styles, 2)
         z = z + res
         return _leaky(z) if final_activation else z
 
@@ -213,16 +223,18 @@ class GeneratorRuntime:
     def _forward_all(self, noise, step_styles):
         emb = self.p["style_embedding.weight"][step_styles]  # (T, E)
         x = np.concatenate([noise.T, emb], axis=1)[:, None, :].astype(np.float32)  # (T, 1, C)
+        styles = step_styles  # each row's style at the current frame rate
         for op in self.plan:
             kind, name = op[0], op[1]
             if kind == "block":
-                x = self._block(x, *op[1:])
+                x = self._block(x, *op[1:], styles=styles)
             elif kind == "graph":
                 x = np.einsum("tjc,ij->tic", x, self._graph[name], optimize=True)
                 if self.version >= 3:
                     x = x * self._node_gain[name]
             else:
                 x = self._temporal_up(x, name)
+                styles = np.repeat(styles, 2)
         return x  # (16T, 25, 2)
 
     def forward(self, noise, step_styles, chunk_steps=CHUNK_STEPS):

@@ -23,6 +23,8 @@ def generator_meta(generator, style_names, fps=24.0, normalisation=None, extra=N
         "normalisation": dict(normalisation or DEFAULT_NORMALISATION),
         "latent": {"sigma": SIGMA, "step_spacing": STEP_SPACING, "order": ORDER},
     }
+    if getattr(generator, "style_norms", False):
+        meta["style_norms"] = True
     meta.update(extra or {})
     return meta
 

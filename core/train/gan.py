@@ -60,17 +60,20 @@ from ..atomic import write_atomically
 from ..data.dataset import SPLIT_RULES
 from ..errors import DanceError
 from ..motion.latent import sample_gp_noise
-from ..skeleton import LIMBS, MID_HIP
+from ..skeleton import JOINT_INDEX, LIMBS, MID_HIP, PARENTS
 from .style_judge import JUDGE_FILTERS, JUDGE_MODES
 
 L1_WEIGHT = 100.0
+TUNE_LEARNING_RATE = 2e-3  # Adam on the tuned style's embedding row (the generator's own rate)
 CANDIDATES = 8  # noise samples searched per real clip by the "nearest" L1 term
 # what runs saved before a setting existed were trained with, so --resume still matches them;
 # also the trainer's defaults for these settings
 SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "judge_mode": "frozen",
                                 "jerk_weight": 0.0, "spectrum_weight": 0.0, "output_filter_share": 0.0,
                                 "motion_weight": 0.0, "context_steps": 0, "split": "random",
-                                "spread_weight": 0.0}
+                                "spread_weight": 0.0, "kinetic_weight": 0.0, "contact_weight": 0.0, "tune_style": None,
+                                "style_norms": False,
+                                "tune_learning_rate": TUNE_LEARNING_RATE}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -138,11 +141,33 @@ def add_train_parser(sub):
                    help="weight of an extra generator loss: how the generated clips' per-joint speeds spread "
                         "across clips against the style's real spread (sorted per-clip speeds against the real "
                         "quantiles at the same ranks, mean |log| ratio); 0 = off")
+    p.add_argument("--kinetic-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: the spread term's rank matching on the kinetic "
+                        "features the check's kinetic FID uses (log horizontal and vertical kinetic energy and "
+                        "mean acceleration per joint) and on the clip's bone lengths, against the style's real "
+                        "quantiles; 0 = off")
+    p.add_argument("--contact-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: how far the generated feet slide while on the floor, "
+                        "the check's 2D foot skating made smooth (sigmoid contact weights); 0 = off")
     p.add_argument("--context-steps", type=int, default=0,
                    help="generate this many extra latent steps (16 frames each) before and after every training "
                         "clip and score only the middle 64 frames, so training sees motion away from the clip's "
                         "edges, as a song's is (edge frames of a 64-frame clip moved 2-3.5x faster than its "
                         "middle); 0 = none")
+    p.add_argument("--tune-style", default=None, metavar="STYLE",
+                   help="with --init-from: learn only this style's embedding on the checkpoint's generator; every "
+                        "other weight of the generator stays as it is (batch norm on its running statistics, "
+                        "dropout off, as at inference), so the other styles' dances do not change at all, while "
+                        "the discriminator and the style judge go on learning every style")
+    p.add_argument("--style-norms", action="store_true",
+                   help="give the generator a gain and a bias per style and channel after every batch norm "
+                        "(conditional batch norm; identity at the start, so a checkpoint without them seeds one "
+                        "with them unchanged); with --tune-style they are tuned with the style's embedding")
+    p.add_argument("--tune-learning-rate", type=float, default=TUNE_LEARNING_RATE,
+                   help=f"Adam's learning rate for --tune-style (default {TUNE_LEARNING_RATE:g}, the generator's own)")
+    p.add_argument("--init-from", default=None, metavar="CHECKPOINT",
+                   help="start a new run from this checkpoint's networks (and its optimisers, except the "
+                        "generator's when --tune-style is given); the run's settings are the command's")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--cache", default=None, help="folder for the prepared-windows cache (default RUN/cache)")
@@ -304,15 +329,46 @@ def style_speed_quantiles(torch, windows, styles, num_styles, chunk=1024):
     speeds = []
     for start in range(0, len(windows), chunk):
         speeds.append(motion_statistics(torch, torch.from_numpy(windows[start:start + chunk]))[0].double())
-    speed = torch.cat(speeds)
+    return _style_quantiles(torch, torch.cat(speeds), styles, num_styles, fill=1.0)
+
+
+def _style_quantiles(torch, features, styles, num_styles, fill):
+    """(N, F) per-clip features -> (num_styles, SPREAD_QUANTILES, F) float32: per style, the
+    quantiles 0..1 of its clips' features; a style without clips gets `fill`."""
     ids = torch.from_numpy(np.asarray(styles))
     levels = torch.linspace(0.0, 1.0, SPREAD_QUANTILES, dtype=torch.float64)
-    out = torch.ones(num_styles, SPREAD_QUANTILES, windows.shape[2], dtype=torch.float64)
+    out = torch.full((num_styles, SPREAD_QUANTILES, features.shape[1]), fill, dtype=torch.float64)
     for s in range(num_styles):
-        mine = speed[ids == s]
+        mine = features[ids == s]
         if len(mine):
             out[s] = torch.quantile(mine, levels, dim=0)
     return out.float()
+
+
+def _rank_mismatch(torch, values, styles, quantiles, gap):
+    """For each style with at least two clips: its clips' (n, F) values sorted per feature,
+    against the style's quantiles at the same ranks, `gap(ordered, target)` averaged; the
+    mean over those styles (0 with a gradient path when there are none)."""
+    terms = []
+    for s in torch.unique(styles):
+        mine = values[styles == s]
+        if len(mine) < 2:
+            continue
+        ordered = torch.sort(mine, dim=0).values
+        terms.append(gap(ordered, _targets_at_ranks(torch, quantiles[s], len(mine))).mean())
+    if not terms:
+        return values.sum() * 0.0
+    return torch.stack(terms).mean()
+
+
+def _targets_at_ranks(torch, table, n):
+    """(Q, F) quantile table -> (n, F): the values at ranks (k + 0.5) / n, linear between
+    stored quantiles."""
+    grid = table.shape[0] - 1
+    position = (torch.arange(n, dtype=torch.float32, device=table.device) + 0.5) / n * grid
+    low = position.floor().long().clamp(max=grid - 1)
+    frac = (position - low.float())[:, None]
+    return (1.0 - frac) * table[low] + frac * table[low + 1]
 
 
 def speed_spread_mismatch(torch, fake, styles, quantiles):
@@ -323,23 +379,82 @@ def speed_spread_mismatch(torch, fake, styles, quantiles):
     most clips and moves a lot in a few, and a dance that moves moderately in every clip has
     the same mean (measured: generated pop's median ankle kinetic energy 8 x the real one's)."""
     speed, _ = motion_statistics(torch, fake)
-    grid = quantiles.shape[1] - 1
-    terms = []
-    for s in torch.unique(styles):
-        mine = speed[styles == s]
-        n = len(mine)
-        if n < 2:
-            continue
-        ordered = torch.sort(mine, dim=0).values
-        position = (torch.arange(n, dtype=torch.float32, device=fake.device) + 0.5) / n * grid
-        low = position.floor().long().clamp(max=grid - 1)
-        frac = (position - low.float())[:, None]
-        table = quantiles[s]
-        target = (1.0 - frac) * table[low] + frac * table[low + 1]
-        terms.append(torch.log(ordered / target.clamp(min=1e-6)).abs().mean())
-    if not terms:
-        return fake.sum() * 0.0
-    return torch.stack(terms).mean()
+    return _rank_mismatch(torch, speed, styles, quantiles,
+                          lambda ordered, target: torch.log(ordered / target.clamp(min=1e-6)).abs())
+
+
+KINETIC_FLOOR = 1e-4  # added to the kinetic features before their log: still joints have ~0 energy
+
+
+def kinetic_statistics(torch, clips, fps):
+    """(B, T, 25, 2) -> (B, 75) log kinetic features, as the check's kinetic FID computes them
+    (core/metrics/kinetic.py): per joint the mean horizontal and vertical kinetic energy and
+    the mean acceleration magnitude, in body units per second."""
+    vel = clips.diff(dim=1) * fps
+    acc = clips.diff(n=2, dim=1) * (fps * fps)
+    features = torch.cat([0.5 * (vel[..., 0] ** 2).mean(dim=1), 0.5 * (vel[..., 1] ** 2).mean(dim=1),
+                          ((acc ** 2).sum(dim=-1) + 1e-12).sqrt().mean(dim=1)], dim=1)
+    return torch.log(features + KINETIC_FLOOR)
+
+
+BONES = tuple((j, parent) for j, parent in enumerate(PARENTS) if parent >= 0)
+
+
+def body_statistics(torch, clips, fps):
+    """(B, T, 25, 2) -> (B, 75 + 24): the log kinetic features and each bone's log mean 2D
+    length over the clip. The lengths are there so the kinetic term cannot be met by a
+    smaller body or one turned side-on (measured without them: pop's shoulders came out at
+    0.45 x the real width, its torso at 0.6 x)."""
+    ends = torch.tensor([j for j, _ in BONES], device=clips.device)
+    starts = torch.tensor([p for _, p in BONES], device=clips.device)
+    lengths = ((clips[:, :, ends] - clips[:, :, starts]) ** 2).sum(dim=-1).add(1e-12).sqrt().mean(dim=1)
+    return torch.cat([kinetic_statistics(torch, clips, fps), torch.log(lengths + KINETIC_FLOOR)], dim=1)
+
+
+def style_kinetic_quantiles(torch, windows, styles, num_styles, fps, chunk=1024):
+    """(num_styles, SPREAD_QUANTILES, 99): per style, quantiles 0..1 of the real clips'
+    body_statistics; a style without windows gets zeros."""
+    features = torch.cat([body_statistics(torch, torch.from_numpy(windows[start:start + chunk]).double(), fps)
+                          for start in range(0, len(windows), chunk)])
+    return _style_quantiles(torch, features, styles, num_styles, fill=0.0)
+
+
+def kinetic_mismatch(torch, fake, styles, quantiles, fps):
+    """The kinetic term (--kinetic-weight): the spread term's rank matching on the check's
+    kinetic features (log energies and accelerations per joint) and the bone lengths
+    (body_statistics) instead of joint speeds: for each style with at least two clips in
+    the batch, the sorted per-clip features against the real quantiles at the same ranks,
+    mean absolute difference of the logs."""
+    return _rank_mismatch(torch, body_statistics(torch, fake, fps), styles, quantiles,
+                          lambda ordered, target: (ordered - target).abs())
+
+
+FEET = ((JOINT_INDEX["LHeel"], JOINT_INDEX["LBigToe"]), (JOINT_INDEX["RHeel"], JOINT_INDEX["RBigToe"]))
+CONTACT_HEIGHT = 0.05  # torso lengths above the clip's ground line: the check's contact (core/metrics/feet.py)
+CONTACT_SOFTNESS = 0.01  # torso lengths: the contact weight goes from 0.27 to 0.73 over +-0.01 of it
+SKATE_SPEED_30FPS = 0.02  # torso lengths a frame at 30 fps: the check's skating speed
+
+
+def foot_slide(torch, clips, fps):
+    """The contact term (--contact-weight): how far feet on the floor slide, as the check's 2D
+    foot skating counts it, made smooth. A foot is on the floor as far as its heel and big toe
+    are both within CONTACT_HEIGHT of the clip's ground line (the 5th percentile of its lowest
+    foot point; sigmoid weights); it slides by its horizontal step over the check's skating
+    speed, in multiples of that speed. Returns the weighted slide per contact frame pair."""
+    low = torch.minimum(clips[:, :, FEET[0][0], 1], clips[:, :, FEET[0][1], 1])
+    for heel, toe in FEET[1:]:
+        low = torch.minimum(low, torch.minimum(clips[:, :, heel, 1], clips[:, :, toe, 1]))
+    ground = torch.quantile(low, 0.05, dim=1, keepdim=True)  # (B, 1)
+    limit = SKATE_SPEED_30FPS * 30.0 / fps
+    slide, contact = 0.0, 0.0
+    for heel, toe in FEET:
+        height = torch.maximum(clips[:, :, heel, 1], clips[:, :, toe, 1]) - ground
+        weight = torch.sigmoid((CONTACT_HEIGHT - height) / CONTACT_SOFTNESS)
+        both = weight[:, 1:] * weight[:, :-1]
+        x = 0.5 * (clips[:, :, heel, 0] + clips[:, :, toe, 0])
+        slide = slide + (both * torch.relu(x.diff(dim=1).abs() / limit - 1.0)).sum()
+        contact = contact + both.sum()
+    return slide / (contact + 1.0)
 
 
 def limb_noise(rng, batch, frames):
@@ -400,7 +515,7 @@ class GanTrainer:
             filter_taps, self.filter_cutoffs = design_style_filters(
                 self.windows, self.styles, len(style_names), config.get("fps", 24.0), self.config["output_filter_share"])
         self.G = Generator(len(style_names), width=config["width"], version=config.get("architecture", 2),
-                           filter_taps=filter_taps).to(self.device)
+                           filter_taps=filter_taps, style_norms=self.config["style_norms"]).to(self.device)
         self.D = Discriminator(len(style_names), width=config["width"]).to(self.device)
         xavier_init(self.G)
         xavier_init(self.D)
@@ -409,6 +524,9 @@ class GanTrainer:
             self.d_opt = torch.optim.Adam(self.D.parameters(), lr=2e-4, betas=(0.5, 0.999))
         else:
             self.d_opt = torch.optim.SGD(self.D.parameters(), lr=2e-4)
+        self.tuned_style = None
+        if self.config["tune_style"] is not None:
+            self.tuned_style = self._tune_only_style_embedding(self.config["tune_style"])
         self.G_train, self.D_train = self.G, self.D
         self.judge = None  # the style judge of --style-weight, trained by train_style_judge()
         self.judge_opt = None  # --judge-mode adversarial: the judge keeps learning during the run
@@ -420,6 +538,10 @@ class GanTrainer:
         if self.config["spread_weight"] > 0:
             self.spread_reference = style_speed_quantiles(torch, self.windows, self.styles,
                                                           len(style_names)).to(self.device)
+        self.kinetic_reference = None
+        if self.config["kinetic_weight"] > 0:
+            self.kinetic_reference = style_kinetic_quantiles(torch, self.windows, self.styles, len(style_names),
+                                                             config.get("fps", 24.0)).to(self.device)
         self.spectrum_reference = None
         if self.config["spectrum_weight"] > 0:
             self.spectrum_reference = style_spectra(torch, self.windows, self.styles, len(style_names),
@@ -431,6 +553,31 @@ class GanTrainer:
             self.G_train = DDP(self.G, device_ids=ids)
             self.D_train = DDP(self.D, device_ids=ids)
         self.epoch = 0
+
+    def _tune_only_style_embedding(self, name):
+        """--tune-style: the generator optimiser gets the style's embedding row alone, and with
+        --style-norms its gains and biases after every batch norm. The other styles' rows get
+        zero gradients, so Adam's moments for them stay zero and they never move (an update is
+        m / (sqrt(v) + eps) = 0)."""
+        torch = self.torch
+        if name not in self.style_names:
+            raise DanceError(f"--tune-style {name}: the training data has no such style; it has "
+                             f"{', '.join(self.style_names)}")
+        index = self.style_names.index(name)
+        for p in self.G.parameters():
+            p.requires_grad_(False)
+        tuned = [(self.G.style_embedding.weight, 0)]  # (parameter, its style axis)
+        tuned += [(p, 1) for n, p in self.G.named_parameters() if n.endswith(("style_gain", "style_bias"))]
+        for p, axis in tuned:
+            p.requires_grad_(True)
+            shape = [1] * p.dim()
+            shape[axis] = p.shape[axis]
+            keep = torch.zeros(shape, device=self.device)
+            keep.view(-1)[index] = 1.0
+            p.register_hook(lambda grad, keep=keep: grad * keep)
+        self.g_opt = torch.optim.Adam([p for p, _ in tuned], lr=self.config["tune_learning_rate"],
+                                      betas=(0.5, 0.999))
+        return index
 
     # -- state ---------------------------------------------------------------
     def state(self):
@@ -446,16 +593,28 @@ class GanTrainer:
             **({"judge_opt": self.judge_opt.state_dict()} if self.judge_opt is not None else {}),
         }
 
-    def load_state(self, state):
+    def load_state(self, state, generator_optimiser=True):
+        """`generator_optimiser=False`: keep this trainer's fresh generator optimiser (a
+        --tune-style run started from a full run's checkpoint optimises other parameters)."""
         from ..motion.models import architecture_of
 
         saved = architecture_of(state["G"])
         if saved != self.G.version:
             raise DanceError(f"this checkpoint holds generator architecture {saved}, the run is set up for "
                              f"{self.G.version}: resume with --architecture {saved}")
-        self.G.load_state_dict(state["G"])
-        self.D.load_state_dict(state["D"])
-        self.g_opt.load_state_dict(state["g_opt"])
+        try:
+            missing, unexpected = self.G.load_state_dict(state["G"], strict=False)
+            if unexpected or any(not k.endswith(("style_gain", "style_bias")) for k in missing):
+                raise RuntimeError("different generator")  # a checkpoint without style norms may seed one with
+            self.D.load_state_dict(state["D"])
+        except RuntimeError:
+            there = state.get("config", {})
+            raise DanceError(f"this checkpoint's networks are not the ones this run builds (--width "
+                             f"{self.config['width']}, style norms {'on' if self.config['style_norms'] else 'off'}): "
+                             f"give the checkpoint's settings (width {there.get('width', '?')}, style norms "
+                             f"{'on' if there.get('style_norms') else 'off'})") from None
+        if generator_optimiser:
+            self.g_opt.load_state_dict(state["g_opt"])
         self.d_opt.load_state_dict(state["d_opt"])
         self.epoch = int(state["epoch"])
         if self.config["style_weight"] > 0:
@@ -559,6 +718,15 @@ class GanTrainer:
             spread = speed_spread_mismatch(torch, fake, frame_styles[:, 0], self.spread_reference)
             g_loss = g_loss + self.config["spread_weight"] * spread
             losses["spread"] = spread.item()
+        if self.kinetic_reference is not None:
+            kinetic = kinetic_mismatch(torch, fake, frame_styles[:, 0], self.kinetic_reference,
+                                       self.config.get("fps", 24.0))
+            g_loss = g_loss + self.config["kinetic_weight"] * kinetic
+            losses["kinetic"] = kinetic.item()
+        if self.config["contact_weight"] > 0:
+            contact = foot_slide(torch, fake, self.config.get("fps", 24.0))
+            g_loss = g_loss + self.config["contact_weight"] * contact
+            losses["contact"] = contact.item()
         g_loss.backward()
         self.g_opt.step()
         bad = [k for k, v in losses.items() if not math.isfinite(v)]
@@ -645,7 +813,10 @@ class GanTrainer:
         torch = self.torch
         epoch = self.epoch
         torch.manual_seed(self.config["seed"] * 100003 + epoch)  # dropout draws
-        self.G.train()
+        if self.tuned_style is None:
+            self.G.train()
+        else:
+            self.G.eval()  # the frozen generator as it runs at inference
         self.D.train()
         totals = {}
         n = 0
@@ -759,7 +930,8 @@ def run(args):
         torch.set_num_threads(args.threads)
     for option, weight in (("--style-weight", args.style_weight), ("--jerk-weight", args.jerk_weight),
                            ("--spectrum-weight", args.spectrum_weight), ("--motion-weight", args.motion_weight),
-                           ("--spread-weight", args.spread_weight)):
+                           ("--spread-weight", args.spread_weight), ("--kinetic-weight", args.kinetic_weight),
+                           ("--contact-weight", args.contact_weight)):
         if weight < 0:
             raise DanceError(f"{option} must be 0 (off) or positive, got {weight}")
     if args.judge_mode != "frozen" and args.style_weight <= 0:
@@ -771,6 +943,13 @@ def run(args):
         raise DanceError(f"--context-steps must be 0 or more, got {args.context_steps}")
     if args.candidates < 1:
         raise DanceError(f"--candidates must be 1 or more, got {args.candidates}")
+    if args.init_from and args.resume:
+        raise DanceError("--init-from starts a new run from a checkpoint and --resume continues this one: give one")
+    if not args.tune_learning_rate > 0:
+        raise DanceError(f"--tune-learning-rate must be positive, got {args.tune_learning_rate}")
+    if args.tune_style and not (args.init_from or args.resume):
+        raise DanceError(f"--tune-style {args.tune_style} tunes a trained generator: give its checkpoint with "
+                         "--init-from RUN/epochs/epN.pt")
     dist = _distributed()
     rank = dist.get_rank() if dist else 0
     os.makedirs(args.out, exist_ok=True)
@@ -791,7 +970,9 @@ def run(args):
         "jerk_weight": args.jerk_weight,
         "spectrum_weight": args.spectrum_weight, "output_filter_share": args.output_filter_share,
         "motion_weight": args.motion_weight, "context_steps": args.context_steps, "split": args.split,
-        "spread_weight": args.spread_weight,
+        "spread_weight": args.spread_weight, "kinetic_weight": args.kinetic_weight,
+        "contact_weight": args.contact_weight, "tune_style": args.tune_style,
+        "tune_learning_rate": args.tune_learning_rate, "style_norms": args.style_norms,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))
@@ -807,12 +988,19 @@ def run(args):
             diff = sorted(k for k in config if saved.get(k) != config[k])
             raise DanceError(f"--resume with different settings than the run in {args.out}: {', '.join(diff)}")
         trainer.load_state(state)
+    elif args.init_from:
+        state = load_checkpoint(args.init_from)
+        trainer.load_state(state, generator_optimiser=args.tune_style is None)
+        if rank == 0:
+            with open(os.path.join(args.out, "init.json"), "w") as f:
+                json.dump({"init_from": os.path.abspath(args.init_from), "epoch": trainer.epoch,
+                           "config_there": state.get("config", {})}, f, indent=2)
     if rank == 0:
         with open(os.path.join(args.out, "config.json"), "w") as f:
             json.dump(config, f, indent=2)
         print(f"training on {len(train.windows)} windows ({', '.join(train.style_names)}), "
               f"{len(val.windows)} validation windows, device {device}, world {trainer.world}", file=sys.stderr)
-    if args.style_weight > 0 and not args.resume:
+    if args.style_weight > 0 and not (args.resume or args.init_from):
         _prepare_style_judge(trainer, val, args.out, rank)
     start = time.time()
     progress = Progress(args.epochs * trainer.steps_per_epoch(), enabled=rank == 0,

@@ -127,3 +127,42 @@ def test_architecture_3_weights_match_torch(tmp_path):
     with torch.no_grad():
         want = g(torch.from_numpy(noise)[None], torch.zeros(1, 4, dtype=torch.long))[0].numpy()
     assert np.abs(rt.forward(noise, np.zeros(4, dtype=np.int64)) - want).max() < 1e-4
+
+
+def test_style_norm_weights_match_torch_across_a_style_change_and_in_chunks(tmp_path):
+    torch.manual_seed(0)
+    g = Generator(3, width=0.25, style_norms=True)
+    xavier_init(g)
+    for name, p in g.named_parameters():  # per-style gains and biases away from identity
+        if name.endswith("style_gain"):
+            p.data.uniform_(0.5, 1.5)
+        elif name.endswith("style_bias"):
+            p.data.uniform_(-0.3, 0.3)
+    g.eval()
+    path = export_generator(g, tmp_path / "sn.npz", ["ballet", "salsa", "pop"])
+    rt = GeneratorRuntime.load(path)
+    assert rt.style_norms and rt.meta["style_norms"] is True
+    noise = np.random.default_rng(4).standard_normal((rt.noise_channels, 12)).astype(np.float32)
+    styles = np.repeat([0, 2, 1], 4)
+    with torch.no_grad():
+        want = g(torch.from_numpy(noise)[None], torch.from_numpy(styles)[None])[0].numpy()
+    assert np.abs(rt.forward(noise, styles) - want).max() < 1e-4
+    assert np.abs(rt.forward(noise, styles, chunk_steps=5) - want).max() < 1e-4
+    # the norms matter: the same file without them dances differently
+    plain = Generator(3, width=0.25)
+    plain.load_state_dict({k: v for k, v in g.state_dict().items() if "style_" not in k or "embedding" in k})
+    with torch.no_grad():
+        other = plain.eval()(torch.from_numpy(noise)[None], torch.from_numpy(styles)[None])[0].numpy()
+    assert np.abs(other - want).max() > 1e-2
+
+
+def test_style_norms_at_identity_change_nothing():
+    torch.manual_seed(1)
+    plain = randomised_generator(1, width=0.25)
+    normed = Generator(3, width=0.25, style_norms=True)
+    missing, unexpected = normed.load_state_dict(plain.state_dict(), strict=False)
+    assert not unexpected and missing and all("style_gain" in k or "style_bias" in k for k in missing)
+    noise = torch.randn(2, plain.noise_channels, 4)
+    styles = torch.tensor([[0, 1, 2, 0], [2, 2, 1, 1]])
+    with torch.no_grad():
+        assert torch.allclose(plain(noise, styles), normed.eval()(noise, styles), atol=1e-6)

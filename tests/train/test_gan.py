@@ -13,8 +13,11 @@ from core.train.gan import (
     GanTrainer,
     balanced_indices,
     band_shares,
+    foot_slide,
     jerk_mismatch,
     jerk_power,
+    kinetic_mismatch,
+    kinetic_statistics,
     load_checkpoint,
     motion_mismatch,
     save_checkpoint,
@@ -22,6 +25,7 @@ from core.train.gan import (
     spectrum_mismatch,
     speed_spread_mismatch,
     style_speed_quantiles,
+    style_kinetic_quantiles,
     style_spectra,
     velocity_band_power,
 )
@@ -330,6 +334,66 @@ def test_training_with_the_spread_term_reports_it_and_stays_finite():
     assert np.isfinite(losses["spread"]) and torch.isfinite(spread).all()
 
 
+def test_kinetic_features_are_the_checks_own():
+    from core.metrics.kinetic import kinetic_features
+
+    windows, _ = tiny_data(4, count=3)
+    ours = kinetic_statistics(torch, torch.from_numpy(windows).double(), 24.0).numpy()
+    check = np.stack([kinetic_features(w, 24.0) for w in windows])
+    assert np.allclose(np.exp(ours) - 1e-4, check, rtol=1e-6, atol=1e-9)
+
+
+def test_kinetic_term_tells_the_real_spread_from_moderate_shaking_shrunken_or_turned_motion():
+    windows, styles, even = bimodal_style(count=64)
+    quantiles = style_kinetic_quantiles(torch, windows, styles, 1, 24.0)
+    labels = torch.from_numpy(styles)
+    real = torch.from_numpy(windows)
+    assert kinetic_mismatch(torch, real, labels, quantiles, 24.0).item() < 0.1
+    rng = np.random.default_rng(0)
+    shaking = real + torch.from_numpy(rng.normal(0, 0.01, windows.shape).astype(np.float32))
+    for other in (torch.from_numpy(even), shaking, 0.5 * real, real * torch.tensor([0.5, 1.0])):
+        other = other.clone().requires_grad_(True)
+        term = kinetic_mismatch(torch, other, labels, quantiles, 24.0)
+        assert term.item() > 0.3  # real: 0.03
+        term.backward()
+        assert torch.isfinite(other.grad).all() and other.grad.abs().sum() > 0
+    assert kinetic_mismatch(torch, real[:1], labels[:1], quantiles, 24.0).item() == 0.0
+
+
+def standing_clip(frames=64):
+    """A (1, frames, 25, 2) figure: every joint at its height, feet on the floor (y = 0)."""
+    pose = np.zeros((25, 2), np.float32)
+    pose[:, 1] = np.linspace(3.0, 0.5, 25)
+    for joint in (11, 14, 19, 20, 21, 22, 23, 24):  # ankles, toes and heels
+        pose[joint, 1] = 0.0
+    return torch.from_numpy(np.repeat(pose[None, None], frames, axis=1))
+
+
+def test_contact_term_counts_feet_sliding_on_the_floor_not_feet_that_stand_or_fly():
+    glide = torch.linspace(0, 3, 64)[None, :, None]  # 3 torso lengths in 64 frames: 0.048 a frame
+    still = standing_clip()
+    sliding = still.clone()
+    sliding[..., 0] += glide
+    flying = still.clone()
+    swing = [14, 19, 20, 21]  # the left foot, lifted 0.5 torso lengths and swinging
+    flying[:, :, swing, 1] += 0.5
+    flying[:, :, swing, 0] += glide
+    assert foot_slide(torch, still, 24.0).item() == 0.0
+    assert foot_slide(torch, flying, 24.0).item() < 1e-3
+    sliding.requires_grad_(True)
+    term = foot_slide(torch, sliding, 24.0)
+    assert term.item() > 0.5  # ~0.9 of the skating speed over the limit, every contact frame
+    term.backward()
+    assert torch.isfinite(sliding.grad).all() and sliding.grad.abs().sum() > 0
+
+
+def test_training_with_the_kinetic_and_contact_terms_reports_them_and_stays_finite():
+    losses_plain, losses, _, moved = trained_with_and_without({"kinetic_weight": 10.0, "contact_weight": 10.0},
+                                                              epochs=1)
+    assert {"kinetic", "contact"} <= set(losses) and not {"kinetic", "contact"} & set(losses_plain)
+    assert np.isfinite(losses["kinetic"]) and np.isfinite(losses["contact"]) and torch.isfinite(moved).all()
+
+
 def test_output_filter_is_the_generators_last_layer_and_removes_its_shake():
     losses_plain, _, plain, filtered = trained_with_and_without({"output_filter_share": 0.99}, epochs=1)
     assert high_band_share(filtered) < 0.2 * high_band_share(plain)
@@ -358,7 +422,8 @@ def test_default_training_has_no_filter_and_no_motion_term():
     assert "output_filter.taps" not in trainer.G.state_dict()
 
 
-@pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight", "--motion-weight", "--spread-weight"])
+@pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight", "--motion-weight", "--spread-weight",
+                                    "--kinetic-weight", "--contact-weight"])
 def test_negative_loss_weight_is_one_clear_line(tmp_path, option):
     cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
            option, "-1"]
@@ -414,3 +479,105 @@ def test_progress_estimate_of_a_resumed_run_counts_only_its_own_steps(monkeypatc
     progress = train_gan.Progress(100, stream=stream, first_step=50)
     progress.update(6, 60, {"l1": 0.5})  # 10 steps in 10 s, 40 left
     assert "eta 40s" in stream.getvalue()
+
+
+def _generated(trainer, style, seed=5, count=4):
+    from core.motion.latent import sample_gp_noise
+
+    noise = torch.from_numpy(sample_gp_noise(4, trainer.G.noise_channels, rng=np.random.default_rng(seed),
+                                             batch=count))
+    trainer.G.eval()
+    with torch.no_grad():
+        return trainer.G(noise, torch.full((count, 4), style, dtype=torch.long)).numpy()
+
+
+def test_tuning_a_style_moves_its_dance_and_leaves_every_other_style_untouched():
+    torch.set_num_threads(1)
+    windows, styles = tiny_data(2)
+    parent = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, motion_weight=5.0))
+    parent.train_epoch()
+    before = {s: _generated(parent, s) for s in range(3)}
+    weights_before = {k: v.clone() for k, v in parent.G.state_dict().items()}
+
+    tuned = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, motion_weight=5.0, tune_style="b"))
+    tuned.load_state(parent.state(), generator_optimiser=False)
+    for _ in range(2):
+        tuned.train_epoch()
+    after = {s: _generated(tuned, s) for s in range(3)}
+    assert np.array_equal(before[0], after[0]) and np.array_equal(before[2], after[2])
+    assert np.abs(before[1] - after[1]).mean() > 1e-4
+    changed = [k for k, v in tuned.G.state_dict().items() if not torch.equal(v, weights_before[k])]
+    assert changed == ["style_embedding.weight"]  # batch-norm statistics included: nothing else moved
+    rows = tuned.G.state_dict()["style_embedding.weight"] != weights_before["style_embedding.weight"]
+    assert rows[1].any() and not rows[0].any() and not rows[2].any()
+    # the discriminator goes on learning
+    assert any(not torch.equal(a, b) for a, b in zip(parent.D.state_dict().values(), tuned.D.state_dict().values()))
+
+
+def test_tuning_an_unknown_style_names_the_styles_there_are():
+    from core.errors import DanceError
+
+    windows, styles = tiny_data()
+    with pytest.raises(DanceError, match="--tune-style pop.*a, b, c"):
+        GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, tune_style="pop"))
+
+
+def test_train_gan_command_tunes_one_style_from_a_checkpoint_and_resumes(tmp_path):
+    paper_layout_dataset(tmp_path / "data")
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT)
+
+    def train(out, *extra):
+        cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path / "data"), "--out", str(out),
+               "--batch-size", "4", "--windows-per-epoch", "8", "--width", "0.25", "--threads", "1",
+               "--candidates", "2", "--style-weight", "1", *extra]
+        return subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300, check=False)
+
+    r = train(tmp_path / "parent", "--epochs", "1")
+    assert r.returncode == 0, r.stderr
+    r = train(tmp_path / "tuned", "--epochs", "2", "--tune-style", "salsa")
+    assert r.returncode != 0 and "--init-from" in r.stderr and "Traceback" not in r.stderr
+    tune = ("--tune-style", "salsa", "--style-norms", "--kinetic-weight", "5")
+    r = train(tmp_path / "tuned", "--epochs", "2", *tune, "--init-from", str(tmp_path / "parent"))
+    assert r.returncode == 0, r.stderr
+    r = train(tmp_path / "tuned", "--epochs", "3", *tune, "--resume")
+    assert r.returncode == 0, r.stderr
+    parent, tuned = load_checkpoint(str(tmp_path / "parent")), load_checkpoint(str(tmp_path / "tuned"))
+    assert tuned["epoch"] == 3 and tuned["config"]["tune_style"] == "salsa"
+    moved = [k for k in parent["G"] if not torch.equal(parent["G"][k], tuned["G"][k])]
+    assert moved == ["style_embedding.weight"]  # and the style norms, which the parent has not
+    assert any(k.endswith("style_gain") for k in tuned["G"])
+    with open(tmp_path / "tuned" / "init.json") as f:
+        assert json.load(f)["epoch"] == 1
+    r = train(tmp_path / "tuned", "--epochs", "4", "--resume")  # tuning is part of the run's settings
+    assert r.returncode != 0 and "tune_style" in r.stderr and "Traceback" not in r.stderr
+    r = subprocess.run([sys.executable, "-m", "core", "export", str(tmp_path / "tuned"), "--out",
+                        str(tmp_path / "tuned.npz")], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300,
+                       check=False)
+    assert r.returncode == 0, r.stderr
+    from core.motion.runtime import GeneratorRuntime
+
+    runtime = GeneratorRuntime.load(str(tmp_path / "tuned.npz"))
+    assert runtime.style_norms and runtime.meta["training"]["tuned_style"] == "salsa"
+
+
+def test_tuning_a_style_with_style_norms_moves_only_its_own_rows():
+    torch.set_num_threads(1)
+    windows, styles = tiny_data(3)
+    parent = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
+    parent.train_epoch()
+    before = {s: _generated(parent, s) for s in range(3)}
+    tuned = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, tune_style="c", style_norms=True))
+    tuned.load_state(parent.state(), generator_optimiser=False)  # seeded by a generator without style norms
+    assert np.array_equal(_generated(tuned, 2), before[2])  # identity at the start
+    for _ in range(2):
+        tuned.train_epoch()
+    assert np.array_equal(_generated(tuned, 0), before[0]) and np.array_equal(_generated(tuned, 1), before[1])
+    assert np.abs(_generated(tuned, 2) - before[2]).mean() > 1e-4
+    gains = tuned.G.block4.style_gain.detach()
+    assert not torch.equal(gains[:, 2], torch.ones_like(gains[:, 2]))
+    assert torch.equal(gains[:, :2], torch.ones_like(gains[:, :2]))
+    # a run without style norms cannot continue from one with them: one clear line
+    from core.errors import DanceError
+
+    with pytest.raises(DanceError, match="style norms off.*style norms on"):
+        GanTrainer(windows, styles, ["a", "b", "c"], CONFIG).load_state(tuned.state())
