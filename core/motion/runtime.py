@@ -181,8 +181,8 @@ class GeneratorRuntime:
     def _batchnorm(self, x, name, styles=None, norm=0):
         """x (T, V, C); with style norms, `styles` (T,) picks each frame's gain and bias."""
         scale, shift = self._bn[name]
-        block = name.split(".")[0]
         if self.style_norms:
+            block = name.split(".")[0]
             gain = self.p[f"{block}.style_gain"][norm][styles][:, None, :]  # (T, 1, C)
             bias = self.p[f"{block}.style_bias"][norm][styles][:, None, :]
             return x * (scale * gain) + (shift * gain + bias)

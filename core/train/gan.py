@@ -64,7 +64,7 @@ from ..skeleton import JOINT_INDEX, LIMBS, MID_HIP, PARENTS
 from .style_judge import JUDGE_FILTERS, JUDGE_MODES
 
 L1_WEIGHT = 100.0
-TUNE_LEARNING_RATE = 2e-3  # Adam on the tuned style's embedding row (the generator's own rate)
+TUNE_LEARNING_RATE = 2e-3  # Adam on the tuned style's rows (the generator's own rate)
 CANDIDATES = 8  # noise samples searched per real clip by the "nearest" L1 term
 # what runs saved before a setting existed were trained with, so --resume still matches them;
 # also the trainer's defaults for these settings
@@ -155,7 +155,8 @@ def add_train_parser(sub):
                         "edges, as a song's is (edge frames of a 64-frame clip moved 2-3.5x faster than its "
                         "middle); 0 = none")
     p.add_argument("--tune-style", default=None, metavar="STYLE",
-                   help="with --init-from: learn only this style's embedding on the checkpoint's generator; every "
+                   help="with --init-from: learn only this style's embedding (with --style-norms also its gains "
+                        "and biases) on the checkpoint's generator; every "
                         "other weight of the generator stays as it is (batch norm on its running statistics, "
                         "dropout off, as at inference), so the other styles' dances do not change at all, while "
                         "the discriminator and the style judge go on learning every style")
@@ -441,9 +442,7 @@ def foot_slide(torch, clips, fps):
     are both within CONTACT_HEIGHT of the clip's ground line (the 5th percentile of its lowest
     foot point; sigmoid weights); it slides by its horizontal step over the check's skating
     speed, in multiples of that speed. Returns the weighted slide per contact frame pair."""
-    low = torch.minimum(clips[:, :, FEET[0][0], 1], clips[:, :, FEET[0][1], 1])
-    for heel, toe in FEET[1:]:
-        low = torch.minimum(low, torch.minimum(clips[:, :, heel, 1], clips[:, :, toe, 1]))
+    low = clips[:, :, [j for foot in FEET for j in foot], 1].amin(dim=-1)  # (B, T) lowest foot point
     ground = torch.quantile(low, 0.05, dim=1, keepdim=True)  # (B, 1)
     limit = SKATE_SPEED_30FPS * 30.0 / fps
     slide, contact = 0.0, 0.0
@@ -526,7 +525,7 @@ class GanTrainer:
             self.d_opt = torch.optim.SGD(self.D.parameters(), lr=2e-4)
         self.tuned_style = None
         if self.config["tune_style"] is not None:
-            self.tuned_style = self._tune_only_style_embedding(self.config["tune_style"])
+            self.tuned_style = self._tune_only_style_rows(self.config["tune_style"])
         self.G_train, self.D_train = self.G, self.D
         self.judge = None  # the style judge of --style-weight, trained by train_style_judge()
         self.judge_opt = None  # --judge-mode adversarial: the judge keeps learning during the run
@@ -554,7 +553,7 @@ class GanTrainer:
             self.D_train = DDP(self.D, device_ids=ids)
         self.epoch = 0
 
-    def _tune_only_style_embedding(self, name):
+    def _tune_only_style_rows(self, name):
         """--tune-style: the generator optimiser gets the style's embedding row alone, and with
         --style-norms its gains and biases after every batch norm. The other styles' rows get
         zero gradients, so Adam's moments for them stay zero and they never move (an update is
@@ -603,16 +602,18 @@ class GanTrainer:
             raise DanceError(f"this checkpoint holds generator architecture {saved}, the run is set up for "
                              f"{self.G.version}: resume with --architecture {saved}")
         try:
+            # strict=False: a checkpoint without style norms may seed a generator with them
             missing, unexpected = self.G.load_state_dict(state["G"], strict=False)
-            if unexpected or any(not k.endswith(("style_gain", "style_bias")) for k in missing):
-                raise RuntimeError("different generator")  # a checkpoint without style norms may seed one with
             self.D.load_state_dict(state["D"])
-        except RuntimeError:
+            other_networks = bool(unexpected) or any(not k.endswith(("style_gain", "style_bias")) for k in missing)
+        except RuntimeError:  # a tensor of another shape
+            other_networks = True
+        if other_networks:
             there = state.get("config", {})
             raise DanceError(f"this checkpoint's networks are not the ones this run builds (--width "
                              f"{self.config['width']}, style norms {'on' if self.config['style_norms'] else 'off'}): "
                              f"give the checkpoint's settings (width {there.get('width', '?')}, style norms "
-                             f"{'on' if there.get('style_norms') else 'off'})") from None
+                             f"{'on' if there.get('style_norms') else 'off'})")
         if generator_optimiser:
             self.g_opt.load_state_dict(state["g_opt"])
         self.d_opt.load_state_dict(state["d_opt"])
