@@ -9,7 +9,8 @@ def add_parser(sub):
     p.add_argument("checkpoint", nargs="+",
                    help="run folder, RUN/checkpoint or RUN/checkpoint.pt; several (e.g. RUN/epochs/ep50.pt ... "
                         "ep59.pt) export the average of their generators' weights, with batch-norm statistics "
-                        "measured afresh on it (core/train/average.py)")
+                        "measured afresh on it (core/train/average.py); a --tune-style run's epochs keep their "
+                        "parent's, which the tune leaves alone")
     p.add_argument("--out", required=True, help="output .npz")
     p.add_argument("--recalibrate", action="store_true",
                    help="measure the batch-norm statistics afresh (dropout off) also for a single checkpoint")
@@ -46,7 +47,10 @@ def run(args):
         generator.load_state_dict(average_states([s["G"] for s in states]) if len(states) > 1 else state["G"])
     except ValueError as exc:
         raise DanceError(f"cannot average these checkpoints: {exc}") from None
-    if len(states) > 1 or args.recalibrate:
+    # a --tune-style run trains with batch norm frozen: every epoch holds its parent's statistics,
+    # and measuring them again on the average would change the styles the tune left alone
+    recalibrate = args.recalibrate or (len(states) > 1 and not config.get("tune_style"))
+    if recalibrate:
         recalibrate_generator(generator, seed=args.seed)
     generator.eval()
     epochs = sorted(int(s["epoch"]) for s in states)
@@ -58,7 +62,7 @@ def run(args):
         extra["training"]["tuned_style"] = config["tune_style"]
     if len(states) > 1:
         extra["averaged_epochs"] = epochs
-    if len(states) > 1 or args.recalibrate:
+    if recalibrate:
         extra["batch_norm"] = "recalibrated (dropout off)"
     if taps is not None:
         extra["output_filter"] = filter_description(taps, config["fps"], config.get("output_filter_share"))

@@ -44,6 +44,17 @@ powers, so it corrects where the motion's energy sits (the raw generator put abo
 it above 8 Hz, real dances 0.5-4.4 %) without rewarding stillness, which the jerk term did.
 Measured in the model card: weight 0.25 brings jerk and foot skating to the real level but
 loses pop's recognition at the CPU budget, so it is off by default.
+
+The novelty term (`--novelty-weight W`, not in the paper): the matched L1 pulls every
+generated clip towards a training clip, and pop, with five training trials, came out
+closer to them than unseen real pop is (the copy check failed at its 5th percentile). W x
+the mean shortfall of each clip's distance to its nearest training window of its style
+(the copy check's distance on poses, each frame about its own mid-hip) below a margin: how
+far one training trial's windows are from the other trials' (`--novelty-quantile`, the
+median by default). Training data only: the held-out trials never set the margin. A
+smaller or differently built body is new to it as well as a new dance, so `--body-weight`
+holds the bone lengths to the real ones. Measured on the pop tune (model card, Training):
+with both, pop passes the copy check, but its kinetic FID and linear recognition get worse.
 """
 
 import contextlib
@@ -72,7 +83,7 @@ SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "ju
                                 "jerk_weight": 0.0, "spectrum_weight": 0.0, "output_filter_share": 0.0,
                                 "motion_weight": 0.0, "context_steps": 0, "split": "random",
                                 "spread_weight": 0.0, "kinetic_weight": 0.0, "contact_weight": 0.0, "tune_style": None,
-                                "style_norms": False,
+                                "style_norms": False, "novelty_weight": 0.0, "novelty_quantile": 0.5, "body_weight": 0.0,
                                 "tune_learning_rate": TUNE_LEARNING_RATE}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
@@ -149,6 +160,17 @@ def add_train_parser(sub):
     p.add_argument("--contact-weight", type=float, default=0.0,
                    help="weight of an extra generator loss: how far the generated feet slide while on the floor, "
                         "the check's 2D foot skating made smooth (sigmoid contact weights); 0 = off")
+    p.add_argument("--novelty-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss against copying: how far each generated clip falls "
+                        "short of a margin in its distance to the nearest training window of its style (the copy "
+                        "check's distance on the poses, every frame about its mid-hip), relative to the margin; 0 = off")
+    p.add_argument("--body-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: the kinetic term's rank matching on each clip's bone "
+                        "lengths alone, against the style's real quantiles, to hold the body while another term "
+                        "pulls at it; 0 = off")
+    p.add_argument("--novelty-quantile", type=float, default=0.5,
+                   help="the novelty term's margin per style: this quantile of the training windows' distances "
+                        "to the nearest window of another trial (how far one real performance is from the rest)")
     p.add_argument("--context-steps", type=int, default=0,
                    help="generate this many extra latent steps (16 frames each) before and after every training "
                         "clip and score only the middle 64 frames, so training sees motion away from the clip's "
@@ -401,15 +423,37 @@ def kinetic_statistics(torch, clips, fps):
 BONES = tuple((j, parent) for j, parent in enumerate(PARENTS) if parent >= 0)
 
 
+def bone_statistics(torch, clips):
+    """(B, T, 25, 2) -> (B, 24): each bone's log mean 2D length over the clip."""
+    ends = torch.tensor([j for j, _ in BONES], device=clips.device)
+    starts = torch.tensor([p for _, p in BONES], device=clips.device)
+    lengths = ((clips[:, :, ends] - clips[:, :, starts]) ** 2).sum(dim=-1).add(1e-12).sqrt().mean(dim=1)
+    return torch.log(lengths + KINETIC_FLOOR)
+
+
 def body_statistics(torch, clips, fps):
     """(B, T, 25, 2) -> (B, 75 + 24): the log kinetic features and each bone's log mean 2D
     length over the clip. The lengths are there so the kinetic term cannot be met by a
     smaller body or one turned side-on (measured without them: pop's shoulders came out at
     0.45 x the real width, its torso at 0.6 x)."""
-    ends = torch.tensor([j for j, _ in BONES], device=clips.device)
-    starts = torch.tensor([p for _, p in BONES], device=clips.device)
-    lengths = ((clips[:, :, ends] - clips[:, :, starts]) ** 2).sum(dim=-1).add(1e-12).sqrt().mean(dim=1)
-    return torch.cat([kinetic_statistics(torch, clips, fps), torch.log(lengths + KINETIC_FLOOR)], dim=1)
+    return torch.cat([kinetic_statistics(torch, clips, fps), bone_statistics(torch, clips)], dim=1)
+
+
+def style_bone_quantiles(torch, windows, styles, num_styles, chunk=1024):
+    """(num_styles, SPREAD_QUANTILES, 24): per style, quantiles 0..1 of the real clips'
+    bone_statistics; a style without windows gets zeros."""
+    features = torch.cat([bone_statistics(torch, torch.from_numpy(windows[start:start + chunk]).double())
+                          for start in range(0, len(windows), chunk)])
+    return _style_quantiles(torch, features, styles, num_styles, fill=0.0)
+
+
+def body_mismatch(torch, fake, styles, quantiles):
+    """The body term (--body-weight): the kinetic term's rank matching on the bone lengths
+    alone, so a term that rewards looking unlike the training clips (--novelty-weight) is
+    not met with another body: measured with the novelty term and the kinetic term's bone
+    lengths only, the torso came out 0.67 x real."""
+    return _rank_mismatch(torch, bone_statistics(torch, fake), styles, quantiles,
+                          lambda ordered, target: (ordered - target).abs())
 
 
 def style_kinetic_quantiles(torch, windows, styles, num_styles, fps, chunk=1024):
@@ -456,6 +500,71 @@ def foot_slide(torch, clips, fps):
     return slide / (contact + 1.0)
 
 
+def _centred(clips):
+    """(B, T, 25, 2) -> (B, T * 50): every frame shifted so its mid-hip is the origin,
+    flattened: the copy check's distance (core/metrics/copying.py) without the hips' path.
+    With the path (the check's anchoring at the first frame) the term was met by travelling
+    (the torso's horizontal kinetic energy: squared z-gap to held-out real 40.7, was 11.5);
+    on a body-free pose (bone directions) by turning side-on, where 2D shoulder bones shrink
+    and their direction is free (shoulders 0.46-0.5 x real width)."""
+    return (clips - clips[:, :, MID_HIP:MID_HIP + 1]).reshape(clips.shape[0], -1)
+
+
+def _nearest(torch, queries, references, chunk=256):
+    """RMS distance of each flat query row to its nearest reference row; the nearest is
+    chosen without gradients, the distance to it keeps them."""
+    out = []
+    ref_sq = (references ** 2).sum(dim=1)
+    for start in range(0, len(queries), chunk):
+        block = queries[start:start + chunk]
+        with torch.no_grad():
+            nearest = ((block ** 2).sum(dim=1, keepdim=True) + ref_sq[None] - 2.0 * block @ references.T).argmin(dim=1)
+        out.append(((block - references[nearest]) ** 2).mean(dim=1).add(1e-12).sqrt())
+    return torch.cat(out)
+
+
+def style_novelty_references(torch, windows, styles, groups, num_styles, quantile):
+    """(banks, margins): per style the training windows _centred (None for a style without
+    windows or with one group) and the novelty margin, the `quantile` of each window's
+    distance to the nearest window of another group (trial)."""
+    groups = np.asarray(groups).astype(str)
+    banks, margins = [], []
+    for s in range(num_styles):
+        mine = styles == s
+        if len(np.unique(groups[mine])) < 2:
+            banks.append(None)
+            margins.append(0.0)
+            continue
+        flat = _centred(torch.from_numpy(windows[mine]))
+        style_groups = groups[mine]
+        across = np.empty(len(flat))
+        for g in np.unique(style_groups):
+            own = style_groups == g
+            with torch.no_grad():
+                across[own] = _nearest(torch, flat[torch.from_numpy(own)], flat[torch.from_numpy(~own)]).numpy()
+        banks.append(flat)
+        margins.append(float(np.quantile(across, quantile)))
+    return banks, margins
+
+
+def novelty_shortfall(torch, fake, styles, banks, margins):
+    """The novelty term (--novelty-weight): for each generated clip of a style with a bank,
+    relu(1 - d / margin), d its RMS distance to the nearest training window of the style,
+    both _centred; the mean over clips. A copy of a training window scores 1, a clip as
+    far from the training set as a typical other trial 0. A smaller or otherwise shaped
+    body also looks new to it (measured: torso 0.67 x real): hold the body with
+    --body-weight."""
+    flat = _centred(fake)
+    terms = []
+    for s in torch.unique(styles).tolist():
+        if banks[s] is None:
+            continue
+        terms.append(torch.relu(1.0 - _nearest(torch, flat[styles == s], banks[s]) / margins[s]))
+    if not terms:
+        return fake.sum() * 0.0
+    return torch.cat(terms).mean()
+
+
 def limb_noise(rng, batch, frames):
     """Smooth GP displacements (batch, frames, 25, 2) on elbow/wrist and knee/ankle pairs."""
     out = np.zeros((batch, frames, 25, 2), dtype=np.float32)
@@ -492,7 +601,7 @@ def _distributed():
 
 
 class GanTrainer:
-    def __init__(self, windows, styles, style_names, config, device="cpu", dist=None):
+    def __init__(self, windows, styles, style_names, config, device="cpu", dist=None, groups=None):
         import torch
 
         from ..motion.models import Discriminator, Generator, xavier_init
@@ -537,14 +646,26 @@ class GanTrainer:
         if self.config["spread_weight"] > 0:
             self.spread_reference = style_speed_quantiles(torch, self.windows, self.styles,
                                                           len(style_names)).to(self.device)
+        self.body_reference = None
+        if self.config["body_weight"] > 0:
+            self.body_reference = style_bone_quantiles(torch, self.windows, self.styles,
+                                                       len(style_names)).to(self.device)
         self.kinetic_reference = None
         if self.config["kinetic_weight"] > 0:
             self.kinetic_reference = style_kinetic_quantiles(torch, self.windows, self.styles, len(style_names),
                                                              config.get("fps", 24.0)).to(self.device)
+        self.novelty_reference = None
+        if self.config["novelty_weight"] > 0:
+            if groups is None:
+                raise DanceError("--novelty-weight needs each training window's trial (groups)")
+            banks, margins = style_novelty_references(torch, self.windows, self.styles, groups, len(style_names),
+                                                      self.config["novelty_quantile"])
+            self.novelty_reference = ([b if b is None else b.to(self.device) for b in banks], margins)
         self.spectrum_reference = None
         if self.config["spectrum_weight"] > 0:
             self.spectrum_reference = style_spectra(torch, self.windows, self.styles, len(style_names),
                                                     config.get("fps", 24.0)).to(self.device)
+        self.generator_terms = self._generator_terms()
         if dist:
             from torch.nn.parallel import DistributedDataParallel as DDP
 
@@ -552,6 +673,27 @@ class GanTrainer:
             self.G_train = DDP(self.G, device_ids=ids)
             self.D_train = DDP(self.D, device_ids=ids)
         self.epoch = 0
+
+    def _generator_terms(self):
+        """[(loss name, weight, term(fake, real, clip styles))]: the extra generator losses
+        switched on (weight > 0; their references exist then), in the order they are added."""
+        torch, fps = self.torch, self.config.get("fps", 24.0)
+        terms = (
+            ("jerk", "jerk_weight", lambda fake, real, styles: jerk_mismatch(torch, fake, real)),
+            ("spectrum", "spectrum_weight",
+             lambda fake, real, styles: spectrum_mismatch(torch, fake, styles, self.spectrum_reference, fps)),
+            ("motion", "motion_weight",
+             lambda fake, real, styles: motion_mismatch(torch, fake, styles, self.motion_reference)),
+            ("spread", "spread_weight",
+             lambda fake, real, styles: speed_spread_mismatch(torch, fake, styles, self.spread_reference)),
+            ("kinetic", "kinetic_weight",
+             lambda fake, real, styles: kinetic_mismatch(torch, fake, styles, self.kinetic_reference, fps)),
+            ("contact", "contact_weight", lambda fake, real, styles: foot_slide(torch, fake, fps)),
+            ("body", "body_weight", lambda fake, real, styles: body_mismatch(torch, fake, styles, self.body_reference)),
+            ("novelty", "novelty_weight",
+             lambda fake, real, styles: novelty_shortfall(torch, fake, styles, *self.novelty_reference)),
+        )
+        return [(name, self.config[key], term) for name, key, term in terms if self.config[key] > 0]
 
     def _tune_only_style_rows(self, name):
         """--tune-style: the generator optimiser gets the style's embedding row alone, and with
@@ -702,32 +844,10 @@ class GanTrainer:
             style = torch.nn.functional.cross_entropy(self.judge(fake), frame_styles[:, 0])
             g_loss = g_loss + self.config["style_weight"] * style
             losses["style"] = style.item()
-        if self.config["jerk_weight"] > 0:
-            jerk = jerk_mismatch(torch, fake, real)
-            g_loss = g_loss + self.config["jerk_weight"] * jerk
-            losses["jerk"] = jerk.item()
-        if self.spectrum_reference is not None:
-            spectrum = spectrum_mismatch(torch, fake, frame_styles[:, 0], self.spectrum_reference,
-                                         self.config.get("fps", 24.0))
-            g_loss = g_loss + self.config["spectrum_weight"] * spectrum
-            losses["spectrum"] = spectrum.item()
-        if self.motion_reference is not None:
-            motion = motion_mismatch(torch, fake, frame_styles[:, 0], self.motion_reference)
-            g_loss = g_loss + self.config["motion_weight"] * motion
-            losses["motion"] = motion.item()
-        if self.spread_reference is not None:
-            spread = speed_spread_mismatch(torch, fake, frame_styles[:, 0], self.spread_reference)
-            g_loss = g_loss + self.config["spread_weight"] * spread
-            losses["spread"] = spread.item()
-        if self.kinetic_reference is not None:
-            kinetic = kinetic_mismatch(torch, fake, frame_styles[:, 0], self.kinetic_reference,
-                                       self.config.get("fps", 24.0))
-            g_loss = g_loss + self.config["kinetic_weight"] * kinetic
-            losses["kinetic"] = kinetic.item()
-        if self.config["contact_weight"] > 0:
-            contact = foot_slide(torch, fake, self.config.get("fps", 24.0))
-            g_loss = g_loss + self.config["contact_weight"] * contact
-            losses["contact"] = contact.item()
+        for name, weight, term in self.generator_terms:
+            value = term(fake, real, frame_styles[:, 0])
+            g_loss = g_loss + weight * value
+            losses[name] = value.item()
         g_loss.backward()
         self.g_opt.step()
         bad = [k for k, v in losses.items() if not math.isfinite(v)]
@@ -932,7 +1052,8 @@ def run(args):
     for option, weight in (("--style-weight", args.style_weight), ("--jerk-weight", args.jerk_weight),
                            ("--spectrum-weight", args.spectrum_weight), ("--motion-weight", args.motion_weight),
                            ("--spread-weight", args.spread_weight), ("--kinetic-weight", args.kinetic_weight),
-                           ("--contact-weight", args.contact_weight)):
+                           ("--contact-weight", args.contact_weight), ("--novelty-weight", args.novelty_weight),
+                           ("--body-weight", args.body_weight)):
         if weight < 0:
             raise DanceError(f"{option} must be 0 (off) or positive, got {weight}")
     if args.judge_mode != "frozen" and args.style_weight <= 0:
@@ -940,6 +1061,8 @@ def run(args):
     if not 0.0 <= args.output_filter_share < 1.0:
         raise DanceError(f"--output-filter must be 0 (none) or a share of real velocity power below 1, e.g. 0.99; "
                          f"got {args.output_filter_share}")
+    if not 0.0 <= args.novelty_quantile <= 1.0:
+        raise DanceError(f"--novelty-quantile must be between 0 and 1, got {args.novelty_quantile}")
     if args.context_steps < 0:
         raise DanceError(f"--context-steps must be 0 or more, got {args.context_steps}")
     if args.candidates < 1:
@@ -974,6 +1097,8 @@ def run(args):
         "spread_weight": args.spread_weight, "kinetic_weight": args.kinetic_weight,
         "contact_weight": args.contact_weight, "tune_style": args.tune_style,
         "tune_learning_rate": args.tune_learning_rate, "style_norms": args.style_norms,
+        "novelty_weight": args.novelty_weight, "novelty_quantile": args.novelty_quantile,
+        "body_weight": args.body_weight,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))
@@ -981,7 +1106,8 @@ def run(args):
         torch.cuda.set_device(local)
     else:
         device = "cpu"
-    trainer = GanTrainer(train.windows, train.styles, train.style_names, config, device=device, dist=dist)
+    trainer = GanTrainer(train.windows, train.styles, train.style_names, config, device=device, dist=dist,
+                         groups=train.clip_ids)
     if args.resume:
         state = load_checkpoint(ckpt_path)
         saved = {**SETTINGS_BEFORE_THEY_EXISTED, **state["config"]}

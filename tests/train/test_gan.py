@@ -9,10 +9,12 @@ import pytest
 import torch
 from support import paper_layout_dataset
 
+from core.errors import DanceError
 from core.train.gan import (
     GanTrainer,
     balanced_indices,
     band_shares,
+    body_mismatch,
     foot_slide,
     jerk_mismatch,
     jerk_power,
@@ -20,11 +22,14 @@ from core.train.gan import (
     kinetic_statistics,
     load_checkpoint,
     motion_mismatch,
+    novelty_shortfall,
     save_checkpoint,
     style_motion_reference,
+    style_novelty_references,
     spectrum_mismatch,
     speed_spread_mismatch,
     style_speed_quantiles,
+    style_bone_quantiles,
     style_kinetic_quantiles,
     style_spectra,
     velocity_band_power,
@@ -394,6 +399,64 @@ def test_training_with_the_kinetic_and_contact_terms_reports_them_and_stays_fini
     assert np.isfinite(losses["kinetic"]) and np.isfinite(losses["contact"]) and torch.isfinite(moved).all()
 
 
+def test_novelty_margin_is_how_far_one_trial_is_from_the_others():
+    rng = np.random.default_rng(0)
+    windows = rng.normal(0, 1, (12, 8, 25, 2)).astype(np.float32)
+    styles = np.array([0] * 8 + [1] * 4)
+    groups = np.array(["a"] * 4 + ["b"] * 4 + ["c"] * 4)  # style 1 has one trial: no margin, no bank
+    banks, margins = style_novelty_references(torch, windows, styles, groups, 2, quantile=0.5)
+    flat = (windows - windows[:, :, 8:9]).reshape(12, -1).astype(np.float64)  # every frame about its mid-hip
+    across = [np.sqrt(((flat[i] - flat[:8][np.arange(8) // 4 != i // 4]) ** 2).mean(axis=1)).min() for i in range(8)]
+    assert margins[0] == pytest.approx(np.median(across), rel=1e-4)
+    assert banks[0].shape == (8, 8 * 50) and banks[1] is None and margins[1] == 0.0
+
+
+def test_novelty_term_scores_copies_even_travelling_not_other_poses_and_pushes_copies_away():
+    rng = np.random.default_rng(1)
+    windows = rng.normal(0, 1, (6, 8, 25, 2)).astype(np.float32)
+    banks, margins = style_novelty_references(torch, windows, np.zeros(6, int), np.arange(6) // 2, 1, quantile=0.5)
+    styles = torch.zeros(2, dtype=torch.long)
+    near_copies = torch.from_numpy(windows[:2] + 0.01 * rng.normal(0, 1, (2, 8, 25, 2)).astype(np.float32))
+    far = torch.from_numpy(windows[:2].copy())
+    far[:, :, :8] *= 10.0  # another pose: every joint above the hips far out
+    travelled = torch.from_numpy(windows[:2] + 0.01 * rng.normal(0, 1, (2, 8, 25, 2)).astype(np.float32))
+    travelled += torch.linspace(0, 40, 8)[None, :, None, None]  # the same dance travelling is still a copy
+    near_copies.requires_grad_(True)
+    term = novelty_shortfall(torch, near_copies, styles, banks, margins)
+    assert term.item() > 0.9
+    assert novelty_shortfall(torch, far, styles, banks, margins).item() == 0.0
+    assert novelty_shortfall(torch, travelled, styles, banks, margins).item() > 0.9
+    term.backward()
+    step = near_copies - 0.5 * near_copies.grad  # a gradient step moves the clips off their training windows
+    assert novelty_shortfall(torch, step.detach(), styles, banks, margins).item() < term.item()
+
+
+def test_body_term_tells_another_body_from_the_real_one_whatever_it_does():
+    windows, styles = tiny_data(count=24)
+    real = torch.from_numpy(windows)
+    quantiles = style_bone_quantiles(torch, windows, styles, 3)
+    labels = torch.from_numpy(styles)
+    same_body_still = real[:, :1].expand_as(real).contiguous()  # the bones of its first frame, standing still
+    smaller = (0.6 * real).requires_grad_(True)
+    assert body_mismatch(torch, real, labels, quantiles).item() < 0.05
+    assert body_mismatch(torch, same_body_still, labels, quantiles).item() < 0.3
+    term = body_mismatch(torch, smaller, labels, quantiles)
+    assert term.item() > 0.4  # |log 0.6| = 0.51
+    term.backward()
+    assert torch.isfinite(smaller.grad).all() and smaller.grad.abs().sum() > 0
+
+
+def test_training_with_the_novelty_term_reports_it_and_needs_the_trials():
+    torch.set_num_threads(1)
+    windows, styles = tiny_data(count=24)
+    groups = np.arange(24) % 6  # two trials per style
+    config = dict(CONFIG, windows_per_epoch=8, candidates=2, novelty_weight=10.0)
+    losses = GanTrainer(windows, styles, ["a", "b", "c"], config, groups=groups).train_epoch()
+    assert 0.0 <= losses["novelty"] <= 1.0
+    with pytest.raises(DanceError, match="trial"):
+        GanTrainer(windows, styles, ["a", "b", "c"], config)
+
+
 def test_output_filter_is_the_generators_last_layer_and_removes_its_shake():
     losses_plain, _, plain, filtered = trained_with_and_without({"output_filter_share": 0.99}, epochs=1)
     assert high_band_share(filtered) < 0.2 * high_band_share(plain)
@@ -423,7 +486,8 @@ def test_default_training_has_no_filter_and_no_motion_term():
 
 
 @pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight", "--motion-weight", "--spread-weight",
-                                    "--kinetic-weight", "--contact-weight"])
+                                    "--kinetic-weight", "--contact-weight", "--novelty-weight",
+                                    "--body-weight"])
 def test_negative_loss_weight_is_one_clear_line(tmp_path, option):
     cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
            option, "-1"]
@@ -536,7 +600,7 @@ def test_train_gan_command_tunes_one_style_from_a_checkpoint_and_resumes(tmp_pat
     assert r.returncode == 0, r.stderr
     r = train(tmp_path / "tuned", "--epochs", "2", "--tune-style", "salsa")
     assert r.returncode != 0 and "--init-from" in r.stderr and "Traceback" not in r.stderr
-    tune = ("--tune-style", "salsa", "--style-norms", "--kinetic-weight", "5")
+    tune = ("--tune-style", "salsa", "--style-norms", "--kinetic-weight", "5", "--keep-every", "1")
     r = train(tmp_path / "tuned", "--epochs", "2", *tune, "--init-from", str(tmp_path / "parent"))
     assert r.returncode == 0, r.stderr
     r = train(tmp_path / "tuned", "--epochs", "3", *tune, "--resume")
@@ -558,6 +622,24 @@ def test_train_gan_command_tunes_one_style_from_a_checkpoint_and_resumes(tmp_pat
 
     runtime = GeneratorRuntime.load(str(tmp_path / "tuned.npz"))
     assert runtime.style_norms and runtime.meta["training"]["tuned_style"] == "salsa"
+    # averaged tune epochs: only salsa's rows differ from one epoch's file; batch norm is the parent's
+    epochs = [str(tmp_path / "tuned" / "epochs" / f"ep{e}.pt") for e in (2, 3)]
+    r = subprocess.run([sys.executable, "-m", "core", "export", *epochs, "--out", str(tmp_path / "mean.npz")],
+                       cwd=ROOT, env=env, capture_output=True, text=True, timeout=300, check=False)
+    assert r.returncode == 0, r.stderr
+    one, mean = np.load(tmp_path / "tuned.npz", allow_pickle=False), np.load(tmp_path / "mean.npz", allow_pickle=False)
+    salsa = runtime.style_names.index("salsa")
+    for key in one.files:
+        if key == "__meta__":
+            continue
+        if key.endswith(("style_embedding.weight", "style_gain", "style_bias")):
+            axis = 0 if key.endswith("weight") else 1
+            others = [i for i in range(3) if i != salsa]
+            assert np.array_equal(np.take(one[key], others, axis), np.take(mean[key], others, axis)), key
+            assert not np.array_equal(one[key], mean[key]), key
+        else:
+            assert np.array_equal(one[key], mean[key]), key
+    assert "batch_norm" not in GeneratorRuntime.load(str(tmp_path / "mean.npz")).meta
 
 
 def test_tuning_a_style_with_style_norms_moves_only_its_own_rows():
