@@ -349,10 +349,14 @@ SPREAD_QUANTILES = 101  # quantiles of the real per-clip speeds kept per style a
 def style_speed_quantiles(torch, windows, styles, num_styles, chunk=1024):
     """(num_styles, SPREAD_QUANTILES, 25): per style, quantiles 0..1 of the real clips' mean
     speed per joint (motion_statistics); a style without windows gets ones."""
-    speeds = []
-    for start in range(0, len(windows), chunk):
-        speeds.append(motion_statistics(torch, torch.from_numpy(windows[start:start + chunk]))[0].double())
-    return _style_quantiles(torch, torch.cat(speeds), styles, num_styles, fill=1.0)
+    speeds = _per_clip(torch, windows, lambda clips: motion_statistics(torch, clips)[0].double(), chunk)
+    return _style_quantiles(torch, speeds, styles, num_styles, fill=1.0)
+
+
+def _per_clip(torch, windows, features, chunk):
+    """`features(clips)` of (N, T, 25, 2) numpy windows, `chunk` windows at a time: (N, F)."""
+    return torch.cat([features(torch.from_numpy(windows[start:start + chunk]))
+                      for start in range(0, len(windows), chunk)])
 
 
 def _style_quantiles(torch, features, styles, num_styles, fill):
@@ -423,6 +427,11 @@ def kinetic_statistics(torch, clips, fps):
 BONES = tuple((j, parent) for j, parent in enumerate(PARENTS) if parent >= 0)
 
 
+def _log_gap(ordered, target):
+    """The rank matching's gap for features that are logs already: their absolute difference."""
+    return (ordered - target).abs()
+
+
 def bone_statistics(torch, clips):
     """(B, T, 25, 2) -> (B, 24): each bone's log mean 2D length over the clip."""
     ends = torch.tensor([j for j, _ in BONES], device=clips.device)
@@ -442,8 +451,7 @@ def body_statistics(torch, clips, fps):
 def style_bone_quantiles(torch, windows, styles, num_styles, chunk=1024):
     """(num_styles, SPREAD_QUANTILES, 24): per style, quantiles 0..1 of the real clips'
     bone_statistics; a style without windows gets zeros."""
-    features = torch.cat([bone_statistics(torch, torch.from_numpy(windows[start:start + chunk]).double())
-                          for start in range(0, len(windows), chunk)])
+    features = _per_clip(torch, windows, lambda clips: bone_statistics(torch, clips.double()), chunk)
     return _style_quantiles(torch, features, styles, num_styles, fill=0.0)
 
 
@@ -452,15 +460,13 @@ def body_mismatch(torch, fake, styles, quantiles):
     alone, so a term that rewards looking unlike the training clips (--novelty-weight) is
     not met with another body: measured with the novelty term and the kinetic term's bone
     lengths only, the torso came out 0.67 x real."""
-    return _rank_mismatch(torch, bone_statistics(torch, fake), styles, quantiles,
-                          lambda ordered, target: (ordered - target).abs())
+    return _rank_mismatch(torch, bone_statistics(torch, fake), styles, quantiles, _log_gap)
 
 
 def style_kinetic_quantiles(torch, windows, styles, num_styles, fps, chunk=1024):
     """(num_styles, SPREAD_QUANTILES, 99): per style, quantiles 0..1 of the real clips'
     body_statistics; a style without windows gets zeros."""
-    features = torch.cat([body_statistics(torch, torch.from_numpy(windows[start:start + chunk]).double(), fps)
-                          for start in range(0, len(windows), chunk)])
+    features = _per_clip(torch, windows, lambda clips: body_statistics(torch, clips.double(), fps), chunk)
     return _style_quantiles(torch, features, styles, num_styles, fill=0.0)
 
 
@@ -470,8 +476,7 @@ def kinetic_mismatch(torch, fake, styles, quantiles, fps):
     (body_statistics) instead of joint speeds: for each style with at least two clips in
     the batch, the sorted per-clip features against the real quantiles at the same ranks,
     mean absolute difference of the logs."""
-    return _rank_mismatch(torch, body_statistics(torch, fake, fps), styles, quantiles,
-                          lambda ordered, target: (ordered - target).abs())
+    return _rank_mismatch(torch, body_statistics(torch, fake, fps), styles, quantiles, _log_gap)
 
 
 FEET = ((JOINT_INDEX["LHeel"], JOINT_INDEX["LBigToe"]), (JOINT_INDEX["RHeel"], JOINT_INDEX["RBigToe"]))
