@@ -5,9 +5,15 @@ import numpy as np
 import pytest
 
 from core.metrics.copying import copy_check, nearest_distances, replica_share
-from core.metrics.independent import LinearStyleClassifier, mirror_windows, orientation_histograms, recall_per_style
 from core.metrics.feet import foot_skating_2d
+from core.metrics.independent import (
+    LinearStyleClassifier,
+    mirror_windows,
+    orientation_histograms,
+    recall_per_style,
+)
 from core.metrics.quality import format_report, motion_quality, passes, style_row
+from core.metrics.real_trials import format_real_trials, pass_rates, score_real_trials
 
 FPS = 24.0
 BASE = np.array([
@@ -98,6 +104,16 @@ def test_the_skating_ratio_comes_with_its_contact_frame_count():
     assert f"[{row['contact_frames_generated']} fr]" in format_report(report)
 
 
+def test_the_body_figure_sees_a_smaller_dancer_that_moves_alike():
+    real, other = dataset(16, 0)["windows"], dataset(16, 1)["windows"]
+    same = style_row(other, real, dataset(16, 2)["windows"], FPS)
+    small_dancer = dataset(16, 2)["windows"] * np.array([1.0, 0.6])  # 0.6 x as tall
+    small = style_row(other, real, small_dancer, FPS)
+    assert all(0.95 < r < 1.05 for r in same["body"].values())
+    assert small["body"]["torso"] == pytest.approx(0.6, rel=0.02) and small["body"][small["body_furthest"]] < 0.62
+    assert small["body"]["shoulders"] == pytest.approx(1.0, rel=0.05)  # level shoulders keep their width
+
+
 def test_kinetic_fid_over_its_floor_is_steady_across_subsample_draws():
     """Real dances posing as generated ones score about 1 x the floor, and the median over
     the draws barely moves with the draws' seed; one draw moves several times more."""
@@ -106,3 +122,32 @@ def test_kinetic_fid_over_its_floor_is_steady_across_subsample_draws():
     one = [style_row(other, ref, gen, FPS, seed=s, draws=1)["kinetic_fid_over_floor"] for s in range(8)]
     assert 0.9 < min(many) and max(many) < 1.1
     assert np.ptp(many) < 0.5 * np.ptp(one)
+
+
+def test_real_trials_scored_as_generated_catch_a_copied_trial_and_a_slow_one():
+    """Leave one trial out: a trial that repeats another trial's windows fails the copy check
+    (so does the one it repeats), a trial danced at half speed fails speed; a style with one
+    trial is skipped."""
+    rng = np.random.default_rng(0)
+    trial_a = np.stack([window(0, rng) for _ in range(6)])
+    trial_b = np.stack([window(0, rng) for _ in range(6)])
+    trial_slow = np.stack([window(0, rng, speed=0.5) for _ in range(6)])
+    copied = trial_a + 1e-4
+    lone = np.stack([window(1, rng) for _ in range(6)])
+    train = {"windows": np.concatenate([trial_a, trial_b, trial_slow, copied, lone]),
+             "styles": np.repeat([0, 0, 0, 0, 1], 6),
+             "groups": np.repeat(["a", "b", "slow", "copy", "lone"], 6)}
+    val = {"windows": np.stack([window(s, rng) for s in (0,) * 6 + (1,) * 6]), "styles": np.repeat([0, 1], 6)}
+    scored = score_real_trials(train, val, ["wave", "bounce"], FPS)
+    assert set(scored) == {"wave"}
+    rows = {r["trial"]: r for r in scored["wave"]}
+    assert set(rows) == {"a", "b", "slow", "copy"}
+    assert not rows["copy"]["passes"]["copy_check"] and not rows["a"]["passes"]["copy_check"]
+    assert rows["copy"]["copy_check"]["generated_median"] < 1e-3
+    assert rows["b"]["copy_check"]["generated_median"] > 0.01  # its own windows are not its training set
+    assert rows["slow"]["speed"] < 0.85 and not rows["slow"]["passes"]["speed"]
+    assert rows["b"]["passes"]["speed"] and rows["b"]["passes"]["kinetic_fid"]
+    rates = pass_rates(scored["wave"])
+    assert rates["copy_check"] <= 0.5 and rates["speed"] == 0.75
+    table = format_real_trials(scored)
+    assert "| wave | copy (6) |" in table and "wave: real trials passing, of 4:" in table

@@ -11,7 +11,9 @@ classifiers: the evaluation's ST-GCN (core.metrics stgcn_features) and a linear 
 limb-orientation histograms (core.metrics.independent), both trained on the training
 trials only. Beside the copy
 check, "replicas": the share of generated windows closer to a training window than the
-closest 1% of pairs of windows from two different real trials are (memorisation)."""
+closest 1% of pairs of windows from two different real trials are (memorisation); and the
+body: each 2D bone's mean length over the real one's (reported, no bound: the issue sets
+none, and the kinetic FID alone can be lowered by a wrong body)."""
 
 import numpy as np
 
@@ -25,6 +27,10 @@ BOUNDS = {"kinetic_fid_over_floor": 1.5, "speed": (0.85, 1.15), "jerk": (0.6, 1.
 # subsample draws behind each kinetic FID (style_row). With 20, the held-out salsa ratio of one
 # model read 1.05-2.18 across check seeds (median 1.33 at seed 0); with 200 it reads 1.52-1.74
 KFID_DRAWS = 200
+# 2D bones of the body figure beside the bounds (pairs of BODY_25 joints; left and right pooled).
+# The kinetic FID does not see the body: a pop with shoulders 0.6 x real once read 1.7 x floor.
+BODY_BONES = {"torso": ((1, 8),), "shoulders": ((2, 5),), "hips": ((9, 12),), "upper arms": ((2, 3), (5, 6)),
+              "forearms": ((3, 4), (6, 7)), "thighs": ((9, 10), (12, 13)), "shins": ((10, 11), (13, 14))}
 
 
 def mean_speed(windows):
@@ -38,6 +44,17 @@ def pooled_skating(windows, fps):
     counts = [foot_skating_2d(w, fps) for w in windows]
     contact = sum(c["contact_frames"] for c in counts)
     return (sum(c["skating_frames"] for c in counts) / contact if contact else 0.0), int(contact)
+
+
+def body_ratios(gen_w, real_w):
+    """{bone: mean 2D length in the generated windows / in the real ones} for BODY_BONES
+    (2D lengths: a dancer turned side-on has narrow shoulders in real data too)."""
+    def mean_length(windows, pairs):
+        w = np.asarray(windows)
+        return float(np.mean([np.linalg.norm(w[:, :, a] - w[:, :, b], axis=-1).mean() for a, b in pairs]))
+
+    return {bone: mean_length(gen_w, pairs) / max(mean_length(real_w, pairs), 1e-12)
+            for bone, pairs in BODY_BONES.items()}
 
 
 def _subsample(count, size, seed, draw):
@@ -73,7 +90,9 @@ def style_row(other_w, val_w, gen_w, fps, seed=0, draws=KFID_DRAWS):
     jerk_real = float(np.mean([mean_jerk(w, fps) for w in val_w]))
     jerk_gen = float(np.mean([mean_jerk(w, fps) for w in gen_w]))
     (skate_real, contact_real), (skate_gen, contact_gen) = pooled_skating(val_w, fps), pooled_skating(gen_w, fps)
+    body = body_ratios(gen_w, val_w)
     return {
+        "body": body, "body_furthest": max(body, key=lambda bone: abs(np.log(body[bone]))),
         "kinetic_fid": generated, "kinetic_fid_floor": floor, "kinetic_fid_over_floor": ratio,
         "speed_generated": speed_gen, "speed_real": speed_real, "speed": speed_gen / max(speed_real, 1e-12),
         "jerk_generated": jerk_gen, "jerk_real": jerk_real, "jerk": jerk_gen / max(jerk_real, 1e-12),
@@ -150,10 +169,11 @@ def motion_quality(train, val, gen, style_names, fps, seed=0, stgcn=True, refere
 
 def format_report(report):
     """A markdown table, one row per style."""
-    lines = ["| style | kinetic FID / floor | speed / real | jerk / real |"
-             " foot skating gen / real [contact frames] (bound) |"
-             " recognised (linear, ST-GCN; real ceiling) | copy check NN median gen / held-out | replicas | passes |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [("| style | kinetic FID / floor | speed / real | jerk / real |"
+              " foot skating gen / real [contact frames] (bound) |"
+              " recognised (linear, ST-GCN; real ceiling) | copy check NN median gen / held-out | replicas |"
+              " body: furthest 2D bone / real | passes |"),
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for name, row in report["styles"].items():
         rec = []
         for clf in ("linear", "stgcn"):
@@ -169,5 +189,7 @@ def format_report(report):
             f"[{row['contact_frames_generated']} fr] / {row['skating_real']:.3f} "
             f"[{row['contact_frames_real']} fr] ({row['skating_bound']:.3f}) | {', '.join(rec)} "
             f"| {cc['generated_median']:.3f} / {cc['heldout_median']:.3f} "
-            f"| {'-' if replicas is None else f'{replicas:.3f}'} | {'all' if not failed else 'fails ' + ', '.join(failed)} |")
+            f"| {'-' if replicas is None else f'{replicas:.3f}'} "
+            f"| {row['body_furthest']} {row['body'][row['body_furthest']]:.2f} "
+            f"| {'all' if not failed else 'fails ' + ', '.join(failed)} |")
     return "\n".join(lines)

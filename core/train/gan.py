@@ -84,6 +84,7 @@ SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "ju
                                 "motion_weight": 0.0, "context_steps": 0, "split": "random",
                                 "spread_weight": 0.0, "kinetic_weight": 0.0, "contact_weight": 0.0, "tune_style": None,
                                 "style_norms": False, "novelty_weight": 0.0, "novelty_quantile": 0.5, "body_weight": 0.0,
+                                "part_mix": 0.0, "part_mix_styles": None,
                                 "tune_learning_rate": TUNE_LEARNING_RATE}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
@@ -171,6 +172,12 @@ def add_train_parser(sub):
     p.add_argument("--novelty-quantile", type=float, default=0.5,
                    help="the novelty term's margin per style: this quantile of the training windows' distances "
                         "to the nearest window of another trial (how far one real performance is from the rest)")
+    p.add_argument("--part-mix", type=float, default=0.0, metavar="SHARE",
+                   help="show the discriminator and the L1 term this share of real windows as mixes: the upper "
+                        "body of one window over the hips and legs of a window of another trial of the same style "
+                        "(core/train/part_mix.py), new real-looking combinations for a style with few trials; 0 = off")
+    p.add_argument("--part-mix-styles", nargs="+", default=None, metavar="STYLE",
+                   help="the styles --part-mix mixes (default: every style with more than one trial)")
     p.add_argument("--context-steps", type=int, default=0,
                    help="generate this many extra latent steps (16 frames each) before and after every training "
                         "clip and score only the middle 64 frames, so training sees motion away from the clip's "
@@ -666,6 +673,19 @@ class GanTrainer:
             banks, margins = style_novelty_references(torch, self.windows, self.styles, groups, len(style_names),
                                                       self.config["novelty_quantile"])
             self.novelty_reference = ([b if b is None else b.to(self.device) for b in banks], margins)
+        self.part_mixer = None
+        if self.config["part_mix"] > 0:
+            if groups is None:
+                raise DanceError("--part-mix needs each training window's trial (groups)")
+            from .part_mix import PartMixer
+
+            names = self.config["part_mix_styles"] or self.style_names
+            unknown = sorted(set(names) - set(self.style_names))
+            if unknown:
+                raise DanceError(f"--part-mix-styles {' '.join(unknown)}: not a trained style "
+                                 f"({', '.join(self.style_names)})")
+            self.part_mixer = PartMixer(self.windows, self.styles, groups,
+                                        [self.style_names.index(n) for n in names])
         self.spectrum_reference = None
         if self.config["spectrum_weight"] > 0:
             self.spectrum_reference = style_spectra(torch, self.windows, self.styles, len(style_names),
@@ -932,6 +952,9 @@ class GanTrainer:
             real = self.windows[batch] + limb_noise(step_rng, len(batch), frames)
             noise = sample_gp_noise(frames // 16 + 2 * cfg["context_steps"], self.G.noise_channels, rng=step_rng,
                                     batch=len(batch) * max(1, candidates))
+            if self.part_mixer is not None:  # its own draws, so runs without it keep theirs
+                mix_rng = np.random.default_rng([cfg["seed"], epoch, s, self.rank, 1])
+                real = real - self.windows[batch] + self.part_mixer.mix(batch, cfg["part_mix"], mix_rng)
             yield real, self.styles[batch], noise, step_rng
         return steps
 
@@ -1068,6 +1091,8 @@ def run(args):
                          f"got {args.output_filter_share}")
     if not 0.0 <= args.novelty_quantile <= 1.0:
         raise DanceError(f"--novelty-quantile must be between 0 and 1, got {args.novelty_quantile}")
+    if not 0.0 <= args.part_mix <= 1.0:
+        raise DanceError(f"--part-mix must be a share between 0 (off) and 1, got {args.part_mix}")
     if args.context_steps < 0:
         raise DanceError(f"--context-steps must be 0 or more, got {args.context_steps}")
     if args.candidates < 1:
@@ -1103,7 +1128,7 @@ def run(args):
         "contact_weight": args.contact_weight, "tune_style": args.tune_style,
         "tune_learning_rate": args.tune_learning_rate, "style_norms": args.style_norms,
         "novelty_weight": args.novelty_weight, "novelty_quantile": args.novelty_quantile,
-        "body_weight": args.body_weight,
+        "body_weight": args.body_weight, "part_mix": args.part_mix, "part_mix_styles": args.part_mix_styles,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

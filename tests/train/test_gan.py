@@ -487,7 +487,7 @@ def test_default_training_has_no_filter_and_no_motion_term():
 
 @pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight", "--motion-weight", "--spread-weight",
                                     "--kinetic-weight", "--contact-weight", "--novelty-weight",
-                                    "--body-weight"])
+                                    "--body-weight", "--part-mix"])
 def test_negative_loss_weight_is_one_clear_line(tmp_path, option):
     cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
            option, "-1"]
