@@ -432,6 +432,10 @@ def kinetic_statistics(torch, clips, fps):
 
 
 BONES = tuple((j, parent) for j, parent in enumerate(PARENTS) if parent >= 0)
+# The body term's bones: the skeleton's, and the hip and shoulder widths. With the tree's bones
+# alone the novelty term folded pop's pelvis (mid-hip off the line of the hips, hip width 0.45 x
+# real at full hip-bone length), where in real data the two hips and the mid-hip are in line.
+BODY_BONES = BONES + ((12, 9), (5, 2))
 
 
 def _log_gap(ordered, target):
@@ -439,10 +443,10 @@ def _log_gap(ordered, target):
     return (ordered - target).abs()
 
 
-def bone_statistics(torch, clips):
-    """(B, T, 25, 2) -> (B, 24): each bone's log mean 2D length over the clip."""
-    ends = torch.tensor([j for j, _ in BONES], device=clips.device)
-    starts = torch.tensor([p for _, p in BONES], device=clips.device)
+def bone_statistics(torch, clips, bones=BONES):
+    """(B, T, 25, 2) -> (B, len(bones)): each bone's log mean 2D length over the clip."""
+    ends = torch.tensor([j for j, _ in bones], device=clips.device)
+    starts = torch.tensor([p for _, p in bones], device=clips.device)
     lengths = ((clips[:, :, ends] - clips[:, :, starts]) ** 2).sum(dim=-1).add(1e-12).sqrt().mean(dim=1)
     return torch.log(lengths + KINETIC_FLOOR)
 
@@ -456,9 +460,9 @@ def body_statistics(torch, clips, fps):
 
 
 def style_bone_quantiles(torch, windows, styles, num_styles, chunk=1024):
-    """(num_styles, SPREAD_QUANTILES, 24): per style, quantiles 0..1 of the real clips'
-    bone_statistics; a style without windows gets zeros."""
-    features = _per_clip(torch, windows, lambda clips: bone_statistics(torch, clips.double()), chunk)
+    """(num_styles, SPREAD_QUANTILES, len(BODY_BONES)): per style, quantiles 0..1 of the real
+    clips' bone_statistics over BODY_BONES; a style without windows gets zeros."""
+    features = _per_clip(torch, windows, lambda clips: bone_statistics(torch, clips.double(), BODY_BONES), chunk)
     return _style_quantiles(torch, features, styles, num_styles, fill=0.0)
 
 
@@ -467,7 +471,7 @@ def body_mismatch(torch, fake, styles, quantiles):
     alone, so a term that rewards looking unlike the training clips (--novelty-weight) is
     not met with another body: measured with the novelty term and the kinetic term's bone
     lengths only, the torso came out 0.67 x real."""
-    return _rank_mismatch(torch, bone_statistics(torch, fake), styles, quantiles, _log_gap)
+    return _rank_mismatch(torch, bone_statistics(torch, fake, BODY_BONES), styles, quantiles, _log_gap)
 
 
 def style_kinetic_quantiles(torch, windows, styles, num_styles, fps, chunk=1024):

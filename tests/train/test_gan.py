@@ -15,6 +15,7 @@ from core.train.gan import (
     balanced_indices,
     band_shares,
     body_mismatch,
+    bone_statistics,
     foot_slide,
     jerk_mismatch,
     jerk_power,
@@ -444,6 +445,31 @@ def test_body_term_tells_another_body_from_the_real_one_whatever_it_does():
     assert term.item() > 0.4  # |log 0.6| = 0.51
     term.backward()
     assert torch.isfinite(smaller.grad).all() and smaller.grad.abs().sum() > 0
+
+
+def folded_pelvis(windows, share):
+    """The same clips with each leg moved (whole, every tree bone kept) so the hips sit on a
+    circle about the mid-hip at `share` of their width apart: the mid-hip leaves the hip line."""
+    out = windows.copy()
+    centre = out[:, :, 8]
+    for hip, leg, side in ((9, [9, 10, 11, 22, 23, 24], -1.0), (12, [12, 13, 14, 19, 20, 21], 1.0)):
+        radius = np.linalg.norm(out[:, :, hip] - centre, axis=-1, keepdims=True)
+        target = centre + radius * np.stack([np.full(radius.shape[:2], side * share),
+                                             -np.full(radius.shape[:2], np.sqrt(1 - share ** 2))], axis=-1)
+        out[:, :, leg] += (target - out[:, :, hip])[:, :, None]
+    return out
+
+
+def test_body_term_sees_a_folded_pelvis_that_keeps_every_bone_of_the_tree():
+    windows, styles = tiny_data(count=24)
+    windows[:, :, 8] = 0.5 * (windows[:, :, 9] + windows[:, :, 12])  # as in real data: hips and mid-hip in line
+    quantiles = style_bone_quantiles(torch, windows, styles, 3)
+    labels = torch.from_numpy(styles)
+    folded = torch.from_numpy(folded_pelvis(windows, 0.5).astype(np.float32))
+    real = torch.from_numpy(windows)
+    assert torch.allclose(bone_statistics(torch, folded), bone_statistics(torch, real), atol=1e-4)  # the tree's bones
+    term_real, term_folded = (body_mismatch(torch, w, labels, quantiles).item() for w in (real, folded))
+    assert term_folded > 0.02 and term_folded > 5 * term_real  # |log 0.5| = 0.69 on 1 of 26 bones
 
 
 def test_training_with_the_novelty_term_reports_it_and_needs_the_trials():
