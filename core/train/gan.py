@@ -953,12 +953,13 @@ class GanTrainer:
             step_rng = np.random.default_rng([cfg["seed"], epoch, s, self.rank])
             start = (s * self.world + self.rank) * cfg["batch_size"]
             batch = idx[start:start + cfg["batch_size"]]
-            real = self.windows[batch] + limb_noise(step_rng, len(batch), frames)
-            noise = sample_gp_noise(frames // 16 + 2 * cfg["context_steps"], self.G.noise_channels, rng=step_rng,
-                                    batch=len(batch) * max(1, candidates))
+            clean = self.windows[batch]
             if self.part_mixer is not None:  # its own draws, so runs without it keep theirs
                 mix_rng = np.random.default_rng([cfg["seed"], epoch, s, self.rank, 1])
-                real = real - self.windows[batch] + self.part_mixer.mix(batch, cfg["part_mix"], mix_rng)
+                clean = self.part_mixer.mix(batch, cfg["part_mix"], mix_rng)
+            real = clean + limb_noise(step_rng, len(batch), frames)
+            noise = sample_gp_noise(frames // 16 + 2 * cfg["context_steps"], self.G.noise_channels, rng=step_rng,
+                                    batch=len(batch) * max(1, candidates))
             yield real, self.styles[batch], noise, step_rng
         return steps
 
