@@ -114,6 +114,23 @@ def test_the_body_figure_sees_a_smaller_dancer_that_moves_alike():
     assert small["body"]["shoulders"] == pytest.approx(1.0, rel=0.05)  # level shoulders keep their width
 
 
+def test_a_dance_with_long_forearms_or_feet_never_on_the_floor_does_not_pass():
+    real, other = dataset(16, 0)["windows"], dataset(16, 1)["windows"]
+    dance = dataset(16, 2)["windows"]
+    row = style_row(other, real, dance, FPS)
+    assert passes(row, {}, "a")["body"] and passes(row, {}, "a")["foot_skating"]
+    long_arms = dance.copy()
+    for elbow, wrist in ((3, 4), (6, 7)):
+        long_arms[:, :, wrist] = long_arms[:, :, elbow] + 2.5 * (long_arms[:, :, wrist] - long_arms[:, :, elbow])
+    broken = style_row(other, real, long_arms, FPS)
+    assert broken["body"]["forearms"] > 2.0 and not passes(broken, {}, "a")["body"]
+    floating = dict(row, contact_frames_generated=0, skating_generated=0.0, contact_frames_real=300,
+                    windows_real=16, windows_generated=16)
+    assert not passes(floating, {}, "a")["foot_skating"]  # real dancers stood on the floor, this one never did
+    assert passes(dict(floating, contact_frames_generated=40), {}, "a")["foot_skating"]
+    assert passes(dict(floating, contact_frames_real=100), {}, "a")["foot_skating"]  # too few to expect any
+
+
 def test_kinetic_fid_over_its_floor_is_steady_across_subsample_draws():
     """Real dances posing as generated ones score about 1 x the floor, and the median over
     the draws barely moves with the draws' seed; one draw moves several times more."""

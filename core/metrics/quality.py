@@ -12,8 +12,9 @@ limb-orientation histograms (core.metrics.independent), both trained on the trai
 trials only. Beside the copy
 check, "replicas": the share of generated windows closer to a training window than the
 closest 1% of pairs of windows from two different real trials are (memorisation); and the
-body: each 2D bone's mean length over the real one's (reported, no bound: the issue sets
-none, and the kinetic FID alone can be lowered by a wrong body)."""
+body: each 2D bone's mean length over the real one's. Two bounds beyond the issue's keep a
+broken dance from passing (BODY_FACTOR, MIN_CONTACT_SHARE): the body within a factor 2 of real,
+bone by bone, and foot skating only with planted-foot frames where the real dancing has them."""
 
 import numpy as np
 
@@ -29,6 +30,15 @@ BOUNDS = {"kinetic_fid_over_floor": 1.5, "speed": (0.85, 1.15), "jerk": (0.6, 1.
 KFID_DRAWS = 200
 # 2D bones of the body figure beside the bounds (pairs of BODY_25 joints; left and right pooled).
 # The kinetic FID does not see the body: a pop with shoulders 0.6 x real once read 1.7 x floor.
+# Beside the issue's bounds, two that keep a broken dance from passing: every bone of the body
+# figure within BODY_FACTOR of real (a run whose ballet tied its arms in knots, forearms 2.15 x
+# real, passed every other bound), and planted-foot frames where real dancing has them: at least
+# MIN_CONTACT_SHARE of the count the real windows' rate gives for as many windows, once that count
+# is MIN_EXPECTED_CONTACT or more (0 contact frames make the skating ratio 0, a pass with the
+# feet never on the floor; a few real windows can have none: the Macarena's 7 have 0).
+BODY_FACTOR = 2.0
+MIN_CONTACT_SHARE = 0.1
+MIN_EXPECTED_CONTACT = 200
 BODY_BONES = {"torso": ((1, 8),), "shoulders": ((2, 5),), "hips": ((9, 12),), "upper arms": ((2, 3), (5, 6)),
               "forearms": ((3, 4), (6, 7)), "thighs": ((9, 10), (12, 13)), "shins": ((10, 11), (13, 14))}
 
@@ -126,11 +136,14 @@ def passes(row, recalls, name):
     """Which bounds a style meets: {criterion: bool}."""
     lo_s, hi_s = BOUNDS["speed"]
     lo_j, hi_j = BOUNDS["jerk"]
+    expected = row["contact_frames_real"] * row["windows_generated"] / max(row["windows_real"], 1)
+    planted = expected < MIN_EXPECTED_CONTACT or row["contact_frames_generated"] >= MIN_CONTACT_SHARE * expected
     result = {
         "kinetic_fid": row["kinetic_fid_over_floor"] <= BOUNDS["kinetic_fid_over_floor"],
         "speed": lo_s <= row["speed"] <= hi_s,
         "jerk": lo_j <= row["jerk"] <= hi_j,
-        "foot_skating": row["skating_generated"] <= row["skating_bound"],
+        "foot_skating": row["skating_generated"] <= row["skating_bound"] and planted,
+        "body": all(1.0 / BODY_FACTOR <= ratio <= BODY_FACTOR for ratio in row["body"].values()),
     }
     for clf, rec in recalls.items():
         got, ceiling = rec["generated"].get(name), rec["real"].get(name)
