@@ -496,24 +496,61 @@ CONTACT_SOFTNESS = 0.01  # torso lengths: the contact weight goes from 0.27 to 0
 SKATE_SPEED_30FPS = 0.02  # torso lengths a frame at 30 fps: the check's skating speed
 
 
-def foot_slide(torch, clips, fps):
-    """The contact term (--contact-weight): how far feet on the floor slide, as the check's 2D
-    foot skating counts it, made smooth. A foot is on the floor as far as its heel and big toe
-    are both within CONTACT_HEIGHT of the clip's ground line (the 5th percentile of its lowest
-    foot point; sigmoid weights); it slides by its horizontal step over the check's skating
-    speed, in multiples of that speed. Returns the weighted slide per contact frame pair."""
+CONTACT_FLOOR = 0.5  # the contact term's floor: a style's share of contact frames, over the real share
+
+
+def _foot_contacts(torch, clips):
+    """[(weight (B, T), heel, toe)] per foot: how far each frame has the foot on the floor, its
+    heel and big toe both within CONTACT_HEIGHT of the clip's ground line (the 5th percentile
+    of its lowest foot point), as sigmoid weights."""
     low = clips[:, :, [j for foot in FEET for j in foot], 1].amin(dim=-1)  # (B, T) lowest foot point
     ground = torch.quantile(low, 0.05, dim=1, keepdim=True)  # (B, 1)
-    limit = SKATE_SPEED_30FPS * 30.0 / fps
-    slide, contact = 0.0, 0.0
+    out = []
     for heel, toe in FEET:
         height = torch.maximum(clips[:, :, heel, 1], clips[:, :, toe, 1]) - ground
-        weight = torch.sigmoid((CONTACT_HEIGHT - height) / CONTACT_SOFTNESS)
+        out.append((torch.sigmoid((CONTACT_HEIGHT - height) / CONTACT_SOFTNESS), heel, toe))
+    return out
+
+
+def foot_slide(torch, clips, fps):
+    """How far feet on the floor slide, as the check's 2D foot skating counts it, made smooth:
+    each foot's horizontal step over the check's skating speed, in multiples of that speed,
+    weighted by its contact (_foot_contacts). Returns the weighted slide per contact frame pair."""
+    limit = SKATE_SPEED_30FPS * 30.0 / fps
+    slide, contact = 0.0, 0.0
+    for weight, heel, toe in _foot_contacts(torch, clips):
         both = weight[:, 1:] * weight[:, :-1]
         x = 0.5 * (clips[:, :, heel, 0] + clips[:, :, toe, 0])
         slide = slide + (both * torch.relu(x.diff(dim=1).abs() / limit - 1.0)).sum()
         contact = contact + both.sum()
     return slide / (contact + 1.0)
+
+
+def contact_share(torch, clips):
+    """(B,): each clip's share of frames with a foot on the floor, both feet averaged."""
+    return torch.stack([weight.mean(dim=1) for weight, _, _ in _foot_contacts(torch, clips)]).mean(dim=0)
+
+
+def style_contact_shares(torch, windows, styles, num_styles, chunk=1024):
+    """(num_styles,): the real clips' mean contact_share per style (0 for a style without windows)."""
+    shares = _per_clip(torch, windows, lambda clips: contact_share(torch, clips.double())[:, None], chunk)[:, 0]
+    styles = torch.as_tensor(styles)
+    return torch.stack([shares[styles == s].mean() if (styles == s).any() else shares.new_zeros(())
+                        for s in range(num_styles)]).float()
+
+
+def contact_mismatch(torch, fake, styles, shares, fps):
+    """The contact term (--contact-weight): the feet's slide (foot_slide) plus how far each
+    style's share of contact frames in the batch falls below CONTACT_FLOOR of its real share,
+    relative to that floor. The slide alone was met by never standing: a whole-network run with
+    it kept every style's feet off the floor (0 contact frames in 8 x 20 s) from epoch 80."""
+    share = contact_share(torch, fake)
+    shortfall = []
+    for s in torch.unique(styles):
+        floor = CONTACT_FLOOR * shares[s]
+        if floor > 0:
+            shortfall.append(torch.relu(1.0 - share[styles == s].mean() / floor))
+    return foot_slide(torch, fake, fps) + (torch.stack(shortfall).mean() if shortfall else 0.0)
 
 
 def _centred(clips):
@@ -670,6 +707,10 @@ class GanTrainer:
         if self.config["kinetic_weight"] > 0:
             self.kinetic_reference = style_kinetic_quantiles(torch, self.windows, self.styles, len(style_names),
                                                              config.get("fps", 24.0)).to(self.device)
+        self.contact_reference = None
+        if self.config["contact_weight"] > 0:
+            self.contact_reference = style_contact_shares(torch, self.windows, self.styles,
+                                                          len(style_names)).to(self.device)
         self.novelty_reference = None
         if self.config["novelty_weight"] > 0:
             if groups is None:
@@ -717,7 +758,8 @@ class GanTrainer:
              lambda fake, real, styles: speed_spread_mismatch(torch, fake, styles, self.spread_reference)),
             ("kinetic", "kinetic_weight",
              lambda fake, real, styles: kinetic_mismatch(torch, fake, styles, self.kinetic_reference, fps)),
-            ("contact", "contact_weight", lambda fake, real, styles: foot_slide(torch, fake, fps)),
+            ("contact", "contact_weight",
+             lambda fake, real, styles: contact_mismatch(torch, fake, styles, self.contact_reference, fps)),
             ("body", "body_weight", lambda fake, real, styles: body_mismatch(torch, fake, styles, self.body_reference)),
             ("novelty", "novelty_weight",
              lambda fake, real, styles: novelty_shortfall(torch, fake, styles, *self.novelty_reference)),

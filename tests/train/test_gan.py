@@ -16,6 +16,7 @@ from core.train.gan import (
     band_shares,
     body_mismatch,
     bone_statistics,
+    contact_mismatch,
     foot_slide,
     jerk_mismatch,
     jerk_power,
@@ -31,6 +32,7 @@ from core.train.gan import (
     speed_spread_mismatch,
     style_speed_quantiles,
     style_bone_quantiles,
+    style_contact_shares,
     style_kinetic_quantiles,
     style_spectra,
     velocity_band_power,
@@ -391,6 +393,24 @@ def test_contact_term_counts_feet_sliding_on_the_floor_not_feet_that_stand_or_fl
     assert term.item() > 0.5  # ~0.9 of the skating speed over the limit, every contact frame
     term.backward()
     assert torch.isfinite(sliding.grad).all() and sliding.grad.abs().sum() > 0
+
+
+def test_contact_term_has_a_floor_so_never_standing_is_no_way_out():
+    """Half the real clips stand on both feet: real motion costs nothing, a dance always on its
+    toes (heels up, no contact) pays the whole floor, and the gradient lowers the heels."""
+    still = standing_clip()
+    on_toes = still.clone()
+    on_toes[:, :, [21, 24], 1] += 0.2  # both heels a fifth of a torso up
+    real = torch.cat([still, on_toes]).numpy()
+    shares = style_contact_shares(torch, real, np.array([0, 0]), 1)
+    assert shares[0].item() == pytest.approx(0.5, abs=0.02)
+    labels = torch.zeros(2, dtype=torch.long)
+    assert contact_mismatch(torch, torch.from_numpy(real), labels, shares, 24.0).item() < 0.01
+    never = torch.cat([on_toes, on_toes]).requires_grad_(True)
+    term = contact_mismatch(torch, never, labels, shares, 24.0)
+    assert term.item() > 0.95
+    term.backward()
+    assert never.grad[:, :, [21, 24], 1].sum() > 0  # raising the heels more would cost: lower them
 
 
 def test_training_with_the_kinetic_and_contact_terms_reports_them_and_stays_finite():
