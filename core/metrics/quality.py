@@ -39,8 +39,9 @@ KFID_DRAWS = 200
 BODY_FACTOR = 2.0
 MIN_CONTACT_SHARE = 0.1
 MIN_EXPECTED_CONTACT = 200
-BODY_BONES = {"torso": ((1, 8),), "shoulders": ((2, 5),), "hips": ((9, 12),), "upper arms": ((2, 3), (5, 6)),
-              "forearms": ((3, 4), (6, 7)), "thighs": ((9, 10), (12, 13)), "shins": ((10, 11), (13, 14))}
+BODY_FIGURE_BONES = {"torso": ((1, 8),), "shoulders": ((2, 5),), "hips": ((9, 12),),
+                     "upper arms": ((2, 3), (5, 6)), "forearms": ((3, 4), (6, 7)),
+                     "thighs": ((9, 10), (12, 13)), "shins": ((10, 11), (13, 14))}
 
 
 def mean_speed(windows):
@@ -57,14 +58,14 @@ def pooled_skating(windows, fps):
 
 
 def body_ratios(gen_w, real_w):
-    """{bone: mean 2D length in the generated windows / in the real ones} for BODY_BONES
+    """{bone: mean 2D length in the generated windows / in the real ones} for BODY_FIGURE_BONES
     (2D lengths: a dancer turned side-on has narrow shoulders in real data too)."""
     def mean_length(windows, pairs):
         w = np.asarray(windows)
         return float(np.mean([np.linalg.norm(w[:, :, a] - w[:, :, b], axis=-1).mean() for a, b in pairs]))
 
     return {bone: mean_length(gen_w, pairs) / max(mean_length(real_w, pairs), 1e-12)
-            for bone, pairs in BODY_BONES.items()}
+            for bone, pairs in BODY_FIGURE_BONES.items()}
 
 
 def _subsample(count, size, seed, draw):

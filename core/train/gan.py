@@ -160,15 +160,16 @@ def add_train_parser(sub):
                         "quantiles; 0 = off")
     p.add_argument("--contact-weight", type=float, default=0.0,
                    help="weight of an extra generator loss: how far the generated feet slide while on the floor, "
-                        "the check's 2D foot skating made smooth (sigmoid contact weights); 0 = off")
+                        "the check's 2D foot skating made smooth (sigmoid contact weights), plus how far each "
+                        "style's share of frames with a foot on the floor falls below half its real share; 0 = off")
     p.add_argument("--novelty-weight", type=float, default=0.0,
                    help="weight of an extra generator loss against copying: how far each generated clip falls "
                         "short of a margin in its distance to the nearest training window of its style (the copy "
                         "check's distance on the poses, every frame about its mid-hip), relative to the margin; 0 = off")
     p.add_argument("--body-weight", type=float, default=0.0,
                    help="weight of an extra generator loss: the kinetic term's rank matching on each clip's bone "
-                        "lengths alone, against the style's real quantiles, to hold the body while another term "
-                        "pulls at it; 0 = off")
+                        "lengths and hip and shoulder widths alone, against the style's real quantiles, to hold "
+                        "the body while another term pulls at it; 0 = off")
     p.add_argument("--novelty-quantile", type=float, default=0.5,
                    help="the novelty term's margin per style: this quantile of the training windows' distances "
                         "to the nearest window of another trial (how far one real performance is from the rest)")
@@ -467,9 +468,9 @@ def style_bone_quantiles(torch, windows, styles, num_styles, chunk=1024):
 
 
 def body_mismatch(torch, fake, styles, quantiles):
-    """The body term (--body-weight): the kinetic term's rank matching on the bone lengths
-    alone, so a term that rewards looking unlike the training clips (--novelty-weight) is
-    not met with another body: measured with the novelty term and the kinetic term's bone
+    """The body term (--body-weight): the kinetic term's rank matching on the lengths of
+    BODY_BONES alone, so a term that rewards looking unlike the training clips
+    (--novelty-weight) is not met with another body: measured with the novelty term and the kinetic term's bone
     lengths only, the torso came out 0.67 x real."""
     return _rank_mismatch(torch, bone_statistics(torch, fake, BODY_BONES), styles, quantiles, _log_gap)
 

@@ -42,6 +42,9 @@ class PartMixer:
         self.hip_lines = (windows[:, :, RIGHT_HIP] - windows[:, :, LEFT_HIP]).mean(axis=1)  # (M, 2)
         self.mixed_styles = {int(s) for s in mixed_styles
                              if len(np.unique(self.groups[self.styles == s])) > 1}
+        # partner pools, per (style, trial): the style's windows of the other trials
+        self.partners = {(s, g): np.flatnonzero((self.styles == s) & (self.groups != g))
+                         for s in self.mixed_styles for g in np.unique(self.groups[self.styles == s])}
 
     def mix(self, batch, share, rng):
         """Real windows for the indices `batch`: each of a mixed style becomes, with
@@ -50,7 +53,7 @@ class PartMixer:
         for row, i in enumerate(batch):
             if int(self.styles[i]) not in self.mixed_styles or rng.random() >= share:
                 continue
-            others = np.flatnonzero((self.styles == self.styles[i]) & (self.groups != self.groups[i]))
+            others = self.partners[(int(self.styles[i]), self.groups[i])]
             picks = rng.choice(others, size=min(PARTNER_CANDIDATES, len(others)), replace=False)
             gaps = np.linalg.norm(self.hip_lines[picks] - self.hip_lines[i], axis=1)
             out[row] = combine(self.windows[i], self.windows[picks[np.argmin(gaps)]])
