@@ -1,5 +1,6 @@
 """From a duration, a style timeline and a seed to a sequence of 2D poses:
-GP noise -> numpy generator -> output filter -> body units -> joint-angle equaliser ->
+GP noise -> numpy generator -> output filter -> body units -> neck and mid-hip on their
+pairs' midpoints -> joint-angle equaliser ->
 beat sync or resampling to the requested fps -> planted feet."""
 
 import math
@@ -15,6 +16,7 @@ from .beat_sync import sample_poses, sync_times
 from .equaliser import equalise as equalise_angles
 from .foot_contact import lock_feet
 from .latent import sample_gp_noise
+from .midpoints import centre_limbs
 from .output_filter import apply_output_filter
 from .runtime import FRAMES_PER_STEP
 from .smoothing import smooth_poses
@@ -111,6 +113,7 @@ def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foo
         # trained through this filter: it is part of the model, so it runs whatever `smooth` says
         raw = apply_output_filter(raw, ids_model, runtime.filter_taps)
     poses = to_body_units(raw[:model_frames + 1], runtime.meta.get("normalisation", {"method": "root_window"}))
+    poses = centre_limbs(poses)
     if smooth and runtime.filter_taps is None:
         poses = smooth_poses(poses, model_fps)
     planted = None  # the dance whose foot contacts count, when not the output's own

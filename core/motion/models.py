@@ -141,9 +141,13 @@ class OutputFilter(nn.Module):
 
 class Generator(nn.Module):
     """GP noise (B, C_noise, T) + style id per latent step (B, T) -> poses (B, 16T, 25, 2).
-    With `filter_taps` (styles, K) the output passes through the fixed OutputFilter."""
+    With `filter_taps` (styles, K) the output passes through the fixed OutputFilter; with
+    `centre_limbs` then through core.motion.midpoints' fixed joint matrix (the neck and
+    mid-hip on their pairs' midpoints, as the runtime always puts them; not a parameter,
+    not in the state dict)."""
 
-    def __init__(self, num_styles, width=1.0, version=ARCHITECTURE_VERSION, filter_taps=None, style_norms=False):
+    def __init__(self, num_styles, width=1.0, version=ARCHITECTURE_VERSION, filter_taps=None, style_norms=False,
+                 centre_limbs=False):
         super().__init__()
         if version not in ARCHITECTURE_VERSIONS:
             raise ValueError(f"the torch Generator builds architecture versions {ARCHITECTURE_VERSIONS}, not {version}")
@@ -177,6 +181,10 @@ class Generator(nn.Module):
         self.block6 = block(c(32), c(16), 25, 7)
         self.out = block(c(16), 2, 25, 7, final_activation=False)
         self.output_filter = None if filter_taps is None else OutputFilter(filter_taps)
+        from .midpoints import CENTRE_LIMBS
+
+        matrix = torch.as_tensor(CENTRE_LIMBS, dtype=torch.float32) if centre_limbs else None
+        self.register_buffer("centre_limbs", matrix, persistent=False)
 
     def forward(self, noise, step_styles):
         style = self.style_embedding(step_styles).permute(0, 2, 1)  # (B, E, T)
@@ -192,6 +200,8 @@ class Generator(nn.Module):
         poses = x.permute(0, 2, 3, 1)
         if self.output_filter is not None:
             poses = self.output_filter(poses, step_styles.repeat_interleave(FRAMES_PER_STEP, dim=1))
+        if self.centre_limbs is not None:
+            poses = torch.einsum("ij,btjd->btid", self.centre_limbs, poses)
         return poses
 
 

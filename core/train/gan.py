@@ -84,7 +84,7 @@ SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "ju
                                 "motion_weight": 0.0, "context_steps": 0, "split": "random",
                                 "spread_weight": 0.0, "kinetic_weight": 0.0, "contact_weight": 0.0, "tune_style": None,
                                 "style_norms": False, "novelty_weight": 0.0, "novelty_quantile": 0.5, "body_weight": 0.0,
-                                "part_mix": 0.0, "part_mix_styles": None,
+                                "part_mix": 0.0, "part_mix_styles": None, "centre_limbs": False,
                                 "tune_learning_rate": TUNE_LEARNING_RATE}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
@@ -194,6 +194,10 @@ def add_train_parser(sub):
                    help="give the generator a gain and a bias per style and channel after every batch norm "
                         "(conditional batch norm; identity at the start, so a checkpoint without them seeds one "
                         "with them unchanged); with --tune-style they are tuned with the style's embedding")
+    p.add_argument("--centre-limbs", action="store_true",
+                   help="put the neck and mid-hip on the midpoints of the shoulders and hips after the generator, "
+                        "in training as the runtime always does (core/motion/midpoints.py: each pair of limbs moves "
+                        "rigidly), so every loss scores the skeleton that ships")
     p.add_argument("--tune-learning-rate", type=float, default=TUNE_LEARNING_RATE,
                    help=f"Adam's learning rate for --tune-style (default {TUNE_LEARNING_RATE:g}, the generator's own)")
     p.add_argument("--init-from", default=None, metavar="CHECKPOINT",
@@ -677,7 +681,8 @@ class GanTrainer:
             filter_taps, self.filter_cutoffs = design_style_filters(
                 self.windows, self.styles, len(style_names), config.get("fps", 24.0), self.config["output_filter_share"])
         self.G = Generator(len(style_names), width=config["width"], version=config.get("architecture", 2),
-                           filter_taps=filter_taps, style_norms=self.config["style_norms"]).to(self.device)
+                           filter_taps=filter_taps, style_norms=self.config["style_norms"],
+                           centre_limbs=self.config["centre_limbs"]).to(self.device)
         self.D = Discriminator(len(style_names), width=config["width"]).to(self.device)
         xavier_init(self.G)
         xavier_init(self.D)
@@ -1177,6 +1182,7 @@ def run(args):
         "tune_learning_rate": args.tune_learning_rate, "style_norms": args.style_norms,
         "novelty_weight": args.novelty_weight, "novelty_quantile": args.novelty_quantile,
         "body_weight": args.body_weight, "part_mix": args.part_mix, "part_mix_styles": args.part_mix_styles,
+        "centre_limbs": args.centre_limbs,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

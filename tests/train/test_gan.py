@@ -524,6 +524,19 @@ def test_context_steps_score_the_middle_of_longer_clips():
     assert np.isfinite(list(losses.values())).all()
 
 
+def test_centre_limbs_puts_every_generated_frame_on_the_body25_midpoints_and_keeps_checkpoints_alike():
+    from core.motion.midpoints import midpoint_error
+
+    torch.set_num_threads(1)
+    windows, styles = tiny_data()
+    plain = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
+    centred = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, centre_limbs=True))
+    assert np.isfinite(list(centred.train_epoch().values())).all()
+    assert midpoint_error(_generated(plain, 1)).mean() > 1e-3
+    assert midpoint_error(_generated(centred, 1)).max() < 1e-5
+    assert set(centred.G.state_dict()) == set(plain.G.state_dict())  # one checkpoint format, with or without
+
+
 def test_default_training_has_no_filter_and_no_motion_term():
     windows, styles = tiny_data()
     trainer = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
