@@ -15,7 +15,8 @@ Two ways to get each bone's 3D direction (LiftOptions.method):
   Viterbi pass over time (body priors as unary costs, change of the 3D direction between
   frames as transition cost, so a sign can switch only where the bone passes through the
   image plane).
-Either way the joints are then rebuilt from the mid-hip with the target skeleton's bone
+Either way the pelvis is then kept within a human twist of the shoulders (core.lift.twist),
+the joints are rebuilt from the mid-hip with the target skeleton's bone
 lengths (constant over time), put on the floor, carried in depth while a foot is planted,
 and planted feet are locked with two-bone IK.
 """
@@ -29,6 +30,8 @@ from ..paths import DEFAULT_LIFTER
 from ..skeleton import EDGES, MID_HIP, MIRROR, NUM_JOINTS
 from ..skeleton import JOINT_INDEX as J
 from .learned import load_lifter
+from .twist import KNEE_DEG, LIMIT_DEG, limit_pelvis_twist
+from .twist import SMOOTHING_S as TWIST_SMOOTHING_S
 
 METHODS = ("learned", "heuristic")
 
@@ -91,6 +94,10 @@ FOOT_JOINTS = {"left": (J["LAnkle"], J["LBigToe"], J["LSmallToe"], J["LHeel"]),
 LEG_CHAINS = {"left": (J["LHip"], J["LKnee"], J["LAnkle"]), "right": (J["RHip"], J["RKnee"], J["RAnkle"])}
 
 
+HIP_BONES = (_bone("MidHip", "RHip"), _bone("MidHip", "LHip"))
+SHOULDER_BONES = (_bone("Neck", "RShoulder"), _bone("Neck", "LShoulder"))
+
+
 def bone_lengths(joints):
     """(..., 25, 3 or 2) joints -> (..., 24) length of each EDGES bone."""
     joints = np.asarray(joints, dtype=np.float64)
@@ -128,6 +135,11 @@ class LiftOptions:
     # travel leaks back to the start with this time constant, so a long song stays in place.
     travel_depth: bool = True
     depth_leak_s: float = 4.0
+    # degrees: the pelvis's twist from the shoulders about the vertical is eased from
+    # twist_knee towards twist_limit (core.lift.twist); None: as lifted
+    twist_limit: float = LIMIT_DEG
+    twist_knee: float = KNEE_DEG
+    twist_smoothing: float = TWIST_SMOOTHING_S  # seconds (Gaussian sigma) on the limited twist
 
 
 @dataclass
@@ -645,6 +657,9 @@ def lift(poses, target_lengths, fps, options=None, data_lengths=None):
         if data_lengths is not None:
             data_lengths = np.asarray(data_lengths, dtype=np.float64)
         u, signs, torso_per_unit = heuristic_directions(poses, fps, options, data_lengths)
+    if options.twist_limit is not None:
+        u, _ = limit_pelvis_twist(u, HIP_BONES, SHOULDER_BONES, options.twist_knee, options.twist_limit,
+                                  options.twist_smoothing * fps)
     torso_t = target_lengths[_bone("Neck", "MidHip")]
     scale = torso_t * torso_per_unit  # target units per body unit
     root = np.zeros((len(poses), 3))
