@@ -5,7 +5,15 @@ import pytest
 from lift.dances import FPS, synthetic_dance
 
 from core.lift import lifting
-from core.lift.lifting import DEFAULT_REST_JOINTS, HIP_BONES, SHOULDER_BONES, J, LiftOptions, bone_lengths, lift
+from core.lift.lifting import (
+    DEFAULT_REST_JOINTS,
+    HIP_BONES,
+    SHOULDER_BONES,
+    J,
+    LiftOptions,
+    bone_lengths,
+    lift,
+)
 from core.lift.twist import limit_pelvis_twist, soft_limit, twist_angles
 
 
@@ -45,6 +53,7 @@ def test_a_wrung_pelvis_turns_back_within_the_limit_and_nothing_else_moves():
     out, turn = limit_pelvis_twist(turned, HIP_BONES, SHOULDER_BONES)
     after = np.abs(np.degrees(twist_angles(out, HIP_BONES, SHOULDER_BONES)))
     np.testing.assert_allclose(after[:2], [0, 20], atol=1e-9)  # human twists stay as lifted
+    np.testing.assert_allclose(turn[:2], 0.0, atol=1e-12)
     assert (after[2:] < 50.0).all() and (after[2:] > 35.0).all()
     others = [b for b in range(u.shape[1]) if b not in HIP_BONES]
     np.testing.assert_array_equal(out[:, others], turned[:, others])
