@@ -6,7 +6,9 @@ same held-out trials as scripts/check_motion_quality.py (core.metrics.real_trial
         [--data ../shared/data/cmu] [--seed 0] [--json OUT.json]
 
 Prints one markdown row per trial and, per style, the share of real trials that pass each
-bound: the check's calibration. A bound that most real performances fail says how like the
+bound: the check's calibration. Then, per style, where the copy check's held-out reference
+(the held-out windows' nearest-neighbour distances to the training trials) sits among every
+other choice of as many held-out trials. A bound that most real performances fail says how like the
 held-out trials a dance is, not whether it passes for motion capture."""
 
 import argparse
@@ -14,6 +16,8 @@ import json
 import os
 import sys
 import time
+
+import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
@@ -25,7 +29,13 @@ from core.metrics.real_data import (  # noqa: E402
     load_mocap_folder,
     select_groups,
 )
-from core.metrics.real_trials import format_real_trials, pass_rates, score_real_trials  # noqa: E402
+from core.metrics.real_trials import (  # noqa: E402
+    format_held_out_choices,
+    format_real_trials,
+    held_out_choices,
+    pass_rates,
+    score_real_trials,
+)
 
 FPS = 24.0
 
@@ -50,10 +60,21 @@ def main(argv=None):
     print(f"{args.split} split: held out {', '.join(sorted(held_out))}", file=sys.stderr)
     scored = score_real_trials(train, val, names, FPS, styles=args.styles, seed=args.seed)
     print(format_real_trials(scored))
+    print("\nThe copy check's held-out reference had other trials been held out (as many per style):")
+    choices = {}
+    groups = np.asarray(real["groups"]).astype(str)
+    for s, name in enumerate(names):
+        if args.styles and name not in args.styles:
+            continue
+        mine = np.asarray(real["styles"]) == s
+        held = sorted(set(groups[mine]) & set(held_out))
+        choices[name] = held_out_choices(np.asarray(real["windows"])[mine], groups[mine], len(held), args.seed)
+        print(format_held_out_choices(name, choices[name], held))
     print(f"\n({time.time() - started:.0f} s)", file=sys.stderr)
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"rows": scored, "pass_rates": {n: pass_rates(r) for n, r in scored.items()}}, f, indent=2)
+            json.dump({"rows": scored, "pass_rates": {n: pass_rates(r) for n, r in scored.items()},
+                       "held_out_choices": choices}, f, indent=2)
     return 0
 
 

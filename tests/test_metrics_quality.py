@@ -13,7 +13,13 @@ from core.metrics.independent import (
     recall_per_style,
 )
 from core.metrics.quality import format_report, motion_quality, passes, style_row
-from core.metrics.real_trials import format_real_trials, pass_rates, score_real_trials
+from core.metrics.real_trials import (
+    format_held_out_choices,
+    format_real_trials,
+    held_out_choices,
+    pass_rates,
+    score_real_trials,
+)
 
 FPS = 24.0
 BASE = np.array([
@@ -168,3 +174,20 @@ def test_real_trials_scored_as_generated_catch_a_copied_trial_and_a_slow_one():
     assert rates["copy_check"] <= 0.5 and rates["speed"] == 0.75
     table = format_real_trials(scored)
     assert "| wave | copy (6) |" in table and "wave: real trials passing, of 4:" in table
+
+
+def test_held_out_choices_show_a_split_that_holds_out_the_odd_trial_sets_the_copy_bar_high():
+    """Four trials of one style, one of them another dance: holding that one out gives the
+    farthest copy-check reference of the six choices of two, and the line says where it sits."""
+    rng = np.random.default_rng(1)
+    trials = {name: np.stack([window(0, rng) for _ in range(5)]) for name in ("a", "b", "c")}
+    trials["odd"] = np.stack([window(2, rng) for _ in range(5)])
+    windows = np.concatenate(list(trials.values()))
+    groups = np.repeat(list(trials), 5)
+    choices = held_out_choices(windows, groups, 2)
+    assert len(choices) == 6 and all(c["windows"] == 10 for c in choices)
+    assert [c["median"] for c in choices] == sorted(c["median"] for c in choices)
+    assert all("odd" in c["trials"] for c in choices[-3:])  # the three choices with the odd trial are farthest
+    line = format_held_out_choices("wave", choices, ["a", "odd"])
+    assert "6 choices of 2 held-out trials" in line and "this split's (a, odd)" in line
+    assert held_out_choices(windows, groups, 4) == []  # nothing left to compare with

@@ -7,13 +7,16 @@ held-out trials a dance is, not on whether it passes for motion capture: this is
 calibration, per bound. The classifier bounds are left out (a classifier trained without the
 trial would be needed for each one)."""
 
+import itertools
+
 import numpy as np
 
-from .copying import copy_check
+from .copying import copy_check, nearest_distances
 from .independent import mirror_windows
 from .quality import passes, style_row
 
 MIN_WINDOWS = 2  # a kinetic FID needs a covariance
+MAX_CHOICES = 5000  # held-out choices scored per style (every one below this)
 
 
 def score_real_trials(train, val, style_names, fps, styles=None, seed=0):
@@ -76,3 +79,45 @@ def format_real_trials(scored):
         lines.append(f"{name}: real trials passing, of {len(rows)}: "
                      + ", ".join(f"{b} {rate:.0%}" for b, rate in rates.items()))
     return "\n".join(lines)
+
+
+def held_out_choices(windows, groups, count, seed=0):
+    """The copy check's held-out reference under every other choice of `count` trials held
+    out (of the trials in `groups`; a seeded sample of MAX_CHOICES if there are more): per
+    choice, the median and 5th percentile of its windows' nearest-neighbour distance to the
+    other trials' windows and their mirrors. Returns a list of dicts (trials, windows,
+    median, p5), sorted by median. How far the split in use sits in this spread says how much
+    of the copy bar is the split's."""
+    windows, groups = np.asarray(windows), np.asarray(groups).astype(str)
+    trials = sorted(set(groups))
+    if not 0 < count < len(trials):
+        return []
+    choices = list(itertools.combinations(trials, count))
+    if len(choices) > MAX_CHOICES:
+        rng = np.random.default_rng(seed)
+        choices = [choices[i] for i in sorted(rng.choice(len(choices), MAX_CHOICES, replace=False))]
+    out = []
+    for choice in choices:
+        held = np.isin(groups, choice)
+        rest = windows[~held]
+        d = nearest_distances(windows[held], np.concatenate([rest, mirror_windows(rest)]))
+        out.append({"trials": list(choice), "windows": int(held.sum()), "median": float(np.median(d)),
+                    "p5": float(np.percentile(d, 5))})
+    return sorted(out, key=lambda r: r["median"])
+
+
+def format_held_out_choices(name, choices, held_out):
+    """One line per style: where the split's own held-out reference sits among the others."""
+    if not choices:
+        return f"{name}: no other choice of held-out trials"
+    mine = next((c for c in choices if set(c["trials"]) == set(held_out)), None)
+    medians = np.array([c["median"] for c in choices])
+    p5s = np.array([c["p5"] for c in choices])
+    text = (f"{name}: {len(choices)} choices of {len(choices[0]['trials'])} held-out trials; copy-check reference "
+            f"median {np.percentile(medians, 25):.3f}-{np.percentile(medians, 75):.3f} (quartiles), 5th pct. "
+            f"{np.percentile(p5s, 25):.3f}-{np.percentile(p5s, 75):.3f}")
+    if mine is not None:
+        text += (f"; this split's ({', '.join(mine['trials'])}): median {mine['median']:.3f} (above "
+                 f"{np.mean(medians < mine['median']):.0%} of the choices), 5th pct. {mine['p5']:.3f} (above "
+                 f"{np.mean(p5s < mine['p5']):.0%})")
+    return text
