@@ -17,7 +17,7 @@ Two ways to get each bone's 3D direction (LiftOptions.method):
   image plane).
 Either way the pelvis is then kept within a human twist of the shoulders (core.lift.twist),
 the joints are rebuilt from the mid-hip with the target skeleton's bone
-lengths (constant over time), put on the floor, carried in depth while a foot is planted,
+lengths (constant over time), knees bent backwards are turned forwards (core.lift.knees), put on the floor, carried in depth while a foot is planted,
 and planted feet are locked with two-bone IK.
 """
 
@@ -29,6 +29,7 @@ from ..errors import DanceError
 from ..paths import DEFAULT_LIFTER
 from ..skeleton import EDGES, MID_HIP, MIRROR, NUM_JOINTS
 from ..skeleton import JOINT_INDEX as J
+from .knees import fold_knees_forward
 from .learned import load_lifter
 from .twist import KNEE_DEG, LIMIT_DEG, limit_pelvis_twist
 from .twist import SMOOTHING_S as TWIST_SMOOTHING_S
@@ -140,6 +141,7 @@ class LiftOptions:
     twist_limit: float = LIMIT_DEG
     twist_knee: float = KNEE_DEG
     twist_smoothing: float = TWIST_SMOOTHING_S  # seconds (Gaussian sigma) on the limited twist
+    fold_knees: bool = True  # a knee bent backwards is mirrored forwards about its hip-ankle line (core.lift.knees)
 
 
 @dataclass
@@ -666,6 +668,8 @@ def lift(poses, target_lengths, fps, options=None, data_lengths=None):
     root[:, 0] = poses[:, MID_HIP, 0] * scale
     root[:, 2] = poses[:, MID_HIP, 1] * scale
     joints = build_joints(u, target_lengths, root)
+    if options.fold_knees:
+        joints = fold_knees_forward(joints)
     joints = place_on_floor(joints, fps, torso_t, options)
     contacts = detect_contacts(joints, fps, torso_t, options)
     if options.lock_feet:
