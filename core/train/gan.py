@@ -811,9 +811,11 @@ class GanTrainer:
             **({"judge_opt": self.judge_opt.state_dict()} if self.judge_opt is not None else {}),
         }
 
-    def load_state(self, state, generator_optimiser=True):
+    def load_state(self, state, generator_optimiser=True, new_run=False):
         """`generator_optimiser=False`: keep this trainer's fresh generator optimiser (a
-        --tune-style run started from a full run's checkpoint optimises other parameters)."""
+        --tune-style run started from a full run's checkpoint optimises other parameters).
+        `new_run`: a run started from the checkpoint (--init-from), which may add the style
+        term to a checkpoint trained without it (its judge is then trained afresh)."""
         from ..motion.models import architecture_of
 
         saved = architecture_of(state["G"])
@@ -841,6 +843,8 @@ class GanTrainer:
             from .style_judge import build_judge, freeze
 
             if "judge" not in state:
+                if new_run:
+                    return  # the caller trains this run's judge (train_style_judge)
                 raise DanceError("this checkpoint was trained without --style-weight: resume without it")
             judge = build_judge(len(self.style_names), input_filter=self.config["judge_filter"])
             if self.config["judge_mode"] == "adversarial":
@@ -1201,7 +1205,7 @@ def run(args):
         trainer.load_state(state)
     elif args.init_from:
         state = load_checkpoint(args.init_from)
-        trainer.load_state(state, generator_optimiser=args.tune_style is None)
+        trainer.load_state(state, generator_optimiser=args.tune_style is None, new_run=True)
         if rank == 0:
             with open(os.path.join(args.out, "init.json"), "w") as f:
                 json.dump({"init_from": os.path.abspath(args.init_from), "epoch": trainer.epoch,
@@ -1211,7 +1215,7 @@ def run(args):
             json.dump(config, f, indent=2)
         print(f"training on {len(train.windows)} windows ({', '.join(train.style_names)}), "
               f"{len(val.windows)} validation windows, device {device}, world {trainer.world}", file=sys.stderr)
-    if args.style_weight > 0 and not (args.resume or args.init_from):
+    if args.style_weight > 0 and trainer.judge is None:  # a new run, or one started from a checkpoint without
         _prepare_style_judge(trainer, val, args.out, rank)
     start = time.time()
     progress = Progress(args.epochs * trainer.steps_per_epoch(), enabled=rank == 0,

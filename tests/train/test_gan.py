@@ -637,6 +637,22 @@ def test_tuning_a_style_moves_its_dance_and_leaves_every_other_style_untouched()
     assert any(not torch.equal(a, b) for a, b in zip(parent.D.state_dict().values(), tuned.D.state_dict().values()))
 
 
+def test_a_run_started_from_a_checkpoint_without_the_style_term_trains_its_own_judge(tmp_path):
+    torch.set_num_threads(1)
+    windows, styles = tiny_data()
+    parent = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
+    parent.train_epoch()
+    state = load_checkpoint(save_checkpoint(parent, str(tmp_path)))
+    styled = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, style_weight=1.0))
+    with pytest.raises(DanceError, match="without --style-weight"):
+        styled.load_state(state)  # resuming it with the term added is refused
+    styled.load_state(state, new_run=True)  # --init-from: the judge is this run's to train
+    assert styled.judge is None
+    styled.train_style_judge()
+    losses = styled.train_epoch()
+    assert np.isfinite(losses["style"]) and losses["style"] > 0
+
+
 def test_tuning_an_unknown_style_names_the_styles_there_are():
     from core.errors import DanceError
 
