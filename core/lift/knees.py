@@ -15,8 +15,10 @@ motion stays continuous."""
 
 import numpy as np
 
-LEGS = ((9, 10, 11), (12, 13, 14))  # BODY_25 (hip, knee, ankle), right then left
-HIPS = (9, 12)
+from ..skeleton import LIMBS
+
+LEGS = (LIMBS["right_leg"], LIMBS["left_leg"])  # (hip, knee, ankle), right then left
+HIPS = (LEGS[0][0], LEGS[1][0])
 
 
 def pelvis_forward(joints):

@@ -16,9 +16,10 @@ Two ways to get each bone's 3D direction (LiftOptions.method):
   frames as transition cost, so a sign can switch only where the bone passes through the
   image plane).
 Either way the pelvis is then kept within a human twist of the shoulders (core.lift.twist),
-the joints are rebuilt from the mid-hip with the target skeleton's bone
-lengths (constant over time), knees bent backwards are turned forwards (core.lift.knees), put on the floor, carried in depth while a foot is planted,
-and planted feet are locked with two-bone IK.
+the joints are rebuilt from the mid-hip with the target skeleton's bone lengths (constant
+over time), knees bent backwards are turned forwards (core.lift.knees), and the joints are
+put on the floor, carried in depth while a foot is planted, and planted feet are locked
+with two-bone IK.
 """
 
 from dataclasses import dataclass

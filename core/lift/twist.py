@@ -14,9 +14,10 @@ KNEE_DEG, then easing towards LIMIT_DEG (a tanh), so it stays continuous and smo
 it is limited. (Unwrapping the angle along time instead put whole stretches on the wrong
 turn after one reversed frame: salsa's median twist went from 8 to 22 degrees.) A pelvis
 reversed against the shoulders (180 degrees: either way round is as far) turns the short
-way, so where the raw angle crosses 180 the limited one goes from one side to the other. Both hip bones' directions turn about Z by
-the difference; the legs hang from the hips as before (the planted-foot lock after the
-lift puts planted feet back). The shoulders, spine and arms are not touched: the 2D
+way, so where the raw angle crosses 180 the limited one goes from one side to the other.
+The limited twist is then smoothed over SMOOTHING_S. Both hip bones' directions turn about
+Z by the difference; the legs hang from the hips as before (the planted-foot lock after
+the lift puts planted feet back). The shoulders, spine and arms are not touched: the 2D
 shoulders are the wider, better-seen line."""
 
 import numpy as np
@@ -24,14 +25,6 @@ import numpy as np
 KNEE_DEG = 35.0
 LIMIT_DEG = 50.0
 SMOOTHING_S = 0.08  # Gaussian sigma on the limited twist
-
-
-def _gaussian(x, sigma_frames):
-    if sigma_frames <= 0 or len(x) < 2:
-        return x
-    radius = int(np.ceil(3 * sigma_frames))
-    k = np.exp(-0.5 * (np.arange(-radius, radius + 1) / sigma_frames) ** 2)
-    return np.convolve(np.pad(x, radius, mode="edge"), k / k.sum(), mode="valid")
 
 
 def soft_limit(angle, knee, limit):
@@ -59,8 +52,10 @@ def limit_pelvis_twist(u, hips, shoulders, knee_deg=KNEE_DEG, limit_deg=LIMIT_DE
     each frame got."""
     if not 0.0 < knee_deg < limit_deg < 180.0:
         raise ValueError(f"the twist limit needs 0 < knee < limit < 180 degrees; got {knee_deg}, {limit_deg}")
+    from .lifting import gaussian_smooth  # here: lifting imports this module
+
     angle = twist_angles(u, hips, shoulders)
-    target = _gaussian(soft_limit(angle, np.radians(knee_deg), np.radians(limit_deg)), smoothing_frames)
+    target = gaussian_smooth(soft_limit(angle, np.radians(knee_deg), np.radians(limit_deg)), smoothing_frames)
     turn = target - angle
     out = np.array(u, dtype=np.float64, copy=True)
     c, s = np.cos(turn), np.sin(turn)

@@ -11,6 +11,7 @@ from torch import nn
 
 from ..skeleton import NUM_JOINTS
 from .graph import K_PARTITIONS, LEVELS, sampling_mask
+from .midpoints import CENTRE_LIMBS
 from .output_filter import reflection_plan
 from .runtime import scaled
 
@@ -181,8 +182,6 @@ class Generator(nn.Module):
         self.block6 = block(c(32), c(16), 25, 7)
         self.out = block(c(16), 2, 25, 7, final_activation=False)
         self.output_filter = None if filter_taps is None else OutputFilter(filter_taps)
-        from .midpoints import CENTRE_LIMBS
-
         matrix = torch.as_tensor(CENTRE_LIMBS, dtype=torch.float32) if centre_limbs else None
         self.register_buffer("centre_limbs", matrix, persistent=False)
 

@@ -1215,7 +1215,7 @@ def run(args):
             json.dump(config, f, indent=2)
         print(f"training on {len(train.windows)} windows ({', '.join(train.style_names)}), "
               f"{len(val.windows)} validation windows, device {device}, world {trainer.world}", file=sys.stderr)
-    if args.style_weight > 0 and trainer.judge is None:  # a new run, or one started from a checkpoint without
+    if args.style_weight > 0 and trainer.judge is None:  # a new run, or --init-from a checkpoint without a judge
         _prepare_style_judge(trainer, val, args.out, rank)
     start = time.time()
     progress = Progress(args.epochs * trainer.steps_per_epoch(), enabled=rank == 0,
