@@ -1,10 +1,14 @@
 """Torch -> `.npz` export of a trained Generator (needs torch; inference does not)."""
 
+import numpy as np
+
 from ..errors import DanceError
 from ..motion.runtime import KIND, SUPPORTED_VERSIONS
-from ..weights import save_weights
+from ..weights import load_weights, save_weights
 
 DEFAULT_NORMALISATION = {"method": "root_window"}
+# state-dict entries the file leaves out: fixed graph buffers and batch-norm counters, rebuilt by the model
+NOT_EXPORTED = ("num_batches_tracked", ".A", ".mask")
 
 
 def generator_meta(generator, style_names, fps=24.0, normalisation=None, extra=None):
@@ -32,8 +36,6 @@ def generator_meta(generator, style_names, fps=24.0, normalisation=None, extra=N
 def filter_description(taps, fps, power_share=None):
     """Metadata of an output filter: taps per style and each style's half-amplitude
     frequency, measured from the taps."""
-    import numpy as np
-
     from ..motion.output_filter import amplitude_response
 
     freqs = np.linspace(0.0, fps / 2.0, 2401)
@@ -49,7 +51,7 @@ def export_generator(generator, path, style_names, fps=24.0, normalisation=None,
     arrays = {
         name: tensor.detach().cpu().numpy()
         for name, tensor in generator.state_dict().items()
-        if not name.endswith(("num_batches_tracked", ".A", ".mask"))
+        if not name.endswith(NOT_EXPORTED)
     }
     save_weights(path, arrays, generator_meta(generator, style_names, fps, normalisation, extra))
     return path
@@ -67,3 +69,16 @@ def random_generator_weights(path, style_names=("ballet", "salsa", "pop"), seed=
     xavier_init(generator)
     generator.eval()
     return export_generator(generator, path, style_names, fps=fps, extra={"trained": False})
+
+
+def read_exported_generator(path):
+    """The generator of an exported `.npz` (as `python -m core export` writes it) as torch
+    tensors by state-dict name, and its metadata. The equaliser's taps are left out: the
+    equaliser is fitted to a trained network afterwards (`python -m core train equaliser`),
+    not trained with it."""
+    import torch
+
+    arrays, meta = load_weights(path, KIND, SUPPORTED_VERSIONS)
+    tensors = {name: torch.from_numpy(np.array(value)) for name, value in arrays.items()
+               if not name.startswith("equaliser.")}
+    return tensors, meta

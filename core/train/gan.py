@@ -55,6 +55,13 @@ median by default). Training data only: the held-out trials never set the margin
 smaller or differently built body is new to it as well as a new dance, so `--body-weight`
 holds the bone lengths to the real ones. Measured on the pop tune (model card, Training):
 with both, pop passes the copy check, but its kinetic FID and linear recognition get worse.
+
+The orientation term (`--orientation-weight W`, not in the paper): pushed off its training
+windows by the novelty term, pop's limbs came to point as ballet's do (the independent
+linear classifier called 72-81 % of its windows ballet). W x the kinetic term's rank
+matching on each clip's soft limb-orientation histograms (the independent check's own
+features, core/metrics/independent.py) against the style's real training windows and their
+mirror images: it holds how often each limb points which way, not which poses are danced.
 """
 
 import contextlib
@@ -70,6 +77,7 @@ import numpy as np
 from ..atomic import write_atomically
 from ..data.dataset import SPLIT_RULES
 from ..errors import DanceError
+from ..metrics.independent import ANGLE_BINS, LIMB_BONES, mirror_windows
 from ..motion.latent import sample_gp_noise
 from ..skeleton import JOINT_INDEX, LIMBS, MID_HIP, PARENTS
 from .style_judge import JUDGE_FILTERS, JUDGE_MODES
@@ -85,7 +93,8 @@ SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "ju
                                 "spread_weight": 0.0, "kinetic_weight": 0.0, "contact_weight": 0.0, "tune_style": None,
                                 "style_norms": False, "novelty_weight": 0.0, "novelty_quantile": 0.5, "body_weight": 0.0,
                                 "part_mix": 0.0, "part_mix_styles": None, "centre_limbs": False,
-                                "tune_learning_rate": TUNE_LEARNING_RATE}
+                                "tune_learning_rate": TUNE_LEARNING_RATE, "orientation_weight": 0.0,
+                                "discriminator_only_until": 0}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -170,6 +179,10 @@ def add_train_parser(sub):
                    help="weight of an extra generator loss: the kinetic term's rank matching on each clip's bone "
                         "lengths and hip and shoulder widths alone, against the style's real quantiles, to hold "
                         "the body while another term pulls at it; 0 = off")
+    p.add_argument("--orientation-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: the kinetic term's rank matching on each clip's soft "
+                        "histograms of where its limbs point in the image (the independent check's limb-orientation "
+                        "features), against the style's real quantiles, left-right mirrored copies included; 0 = off")
     p.add_argument("--novelty-quantile", type=float, default=0.5,
                    help="the novelty term's margin per style: this quantile of the training windows' distances "
                         "to the nearest window of another trial (how far one real performance is from the rest)")
@@ -202,7 +215,14 @@ def add_train_parser(sub):
                    help=f"Adam's learning rate for --tune-style (default {TUNE_LEARNING_RATE:g}, the generator's own)")
     p.add_argument("--init-from", default=None, metavar="CHECKPOINT",
                    help="start a new run from this checkpoint's networks (and its optimisers, except the "
-                        "generator's when --tune-style is given); the run's settings are the command's")
+                        "generator's when --tune-style is given); the run's settings are the command's. An "
+                        "exported generator (.npz, e.g. assets/weights/generator.npz) seeds the generator alone: "
+                        "the discriminator starts untrained (see --discriminator-only-until)")
+    p.add_argument("--discriminator-only-until", type=int, default=0, metavar="EPOCH",
+                   help="train only the discriminator (and an adversarial style judge) until the run has this "
+                        "many epochs (checkpoints up to epEPOCH.pt hold the generator unchanged), then both: lets an "
+                        "untrained discriminator catch up with a trained generator (--init-from an .npz, whose "
+                        "epoch count the run goes on from); 0 = off")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--cache", default=None, help="folder for the prepared-windows cache (default RUN/cache)")
@@ -558,6 +578,46 @@ def contact_mismatch(torch, fake, styles, shares, fps):
     return foot_slide(torch, fake, fps) + (torch.stack(shortfall).mean() if shortfall else 0.0)
 
 
+ORIENTATION_BONES = (np.array([JOINT_INDEX[a] for a, _ in LIMB_BONES]), np.array([JOINT_INDEX[b] for _, b in LIMB_BONES]))
+
+
+def orientation_histograms(torch, clips):
+    """(B, T, 25, 2) -> (B, bones * ANGLE_BINS): the independent check's limb-orientation
+    histograms (core/metrics/independent.py, the same bins and linear sharing between
+    neighbouring bins) in torch, so a loss can move them: each bone's image-plane angle
+    split between its two nearest bins, averaged over the frames."""
+    start, end = ORIENTATION_BONES
+    d = clips[:, :, end] - clips[:, :, start]  # (B, T, bones, 2)
+    position = torch.remainder(torch.atan2(d[..., 1], d[..., 0]), 2 * math.pi) / (2 * math.pi) * ANGLE_BINS
+    low = position.detach().floor()
+    frac = position - low  # the gradient flows through the share, the bin index is fixed
+    low = low.long() % ANGLE_BINS
+    bins = torch.nn.functional.one_hot(low, ANGLE_BINS).to(clips.dtype)
+    after = torch.nn.functional.one_hot((low + 1) % ANGLE_BINS, ANGLE_BINS).to(clips.dtype)
+    hist = ((1.0 - frac)[..., None] * bins + frac[..., None] * after).mean(dim=1)  # (B, bones, bins)
+    return hist.reshape(clips.shape[0], -1)
+
+
+def style_orientation_quantiles(torch, windows, styles, num_styles, chunk=1024):
+    """(num_styles, SPREAD_QUANTILES, bones * ANGLE_BINS): per style, quantiles 0..1 of the
+    real clips' orientation_histograms, their left-right mirrored copies pooled in (as the
+    independent classifier is fitted), so no side a dancer favoured becomes the style."""
+    both = np.concatenate([windows, mirror_windows(windows).astype(windows.dtype)])
+    features = _per_clip(torch, both, lambda clips: orientation_histograms(torch, clips.double()), chunk)
+    return _style_quantiles(torch, features, np.concatenate([styles, styles]), num_styles, fill=0.0)
+
+
+def orientation_mismatch(torch, fake, styles, quantiles):
+    """The orientation term (--orientation-weight): the spread term's rank matching on the
+    clips' limb-orientation histograms: for each style with at least two clips, each bin's
+    sorted per-clip shares against the real quantiles at the same ranks, mean absolute
+    difference. Where the novelty term pushes a style's poses away from its training
+    windows, this holds how often each limb points which way to the style's real spread
+    (measured without it: the novelty pop's limbs pointed as ballet's do)."""
+    return _rank_mismatch(torch, orientation_histograms(torch, fake), styles, quantiles,
+                          lambda ordered, target: (ordered - target).abs())
+
+
 def _centred(clips):
     """(B, T, 25, 2) -> (B, T * 50): every frame shifted so its mid-hip is the origin,
     flattened: the copy check's distance (core/metrics/copying.py) without the hips' path.
@@ -724,6 +784,10 @@ class GanTrainer:
             banks, margins = style_novelty_references(torch, self.windows, self.styles, groups, len(style_names),
                                                       self.config["novelty_quantile"])
             self.novelty_reference = ([b if b is None else b.to(self.device) for b in banks], margins)
+        self.orientation_reference = None
+        if self.config["orientation_weight"] > 0:
+            self.orientation_reference = style_orientation_quantiles(torch, self.windows, self.styles,
+                                                                     len(style_names)).to(self.device)
         self.part_mixer = None
         if self.config["part_mix"] > 0:
             if groups is None:
@@ -769,6 +833,8 @@ class GanTrainer:
             ("body", "body_weight", lambda fake, real, styles: body_mismatch(torch, fake, styles, self.body_reference)),
             ("novelty", "novelty_weight",
              lambda fake, real, styles: novelty_shortfall(torch, fake, styles, *self.novelty_reference)),
+            ("orientation", "orientation_weight",
+             lambda fake, real, styles: orientation_mismatch(torch, fake, styles, self.orientation_reference)),
         )
         return [(name, self.config[key], term) for name, key, term in terms if self.config[key] > 0]
 
@@ -854,6 +920,37 @@ class GanTrainer:
                 judge.load_state_dict(state["judge"])
                 self.judge = freeze(judge).to(self.device)
 
+    def load_exported(self, tensors, meta, path):
+        """Seed this run's generator with an exported one (read_exported_generator): the only
+        record a shipped model keeps. The discriminator, its optimiser and any style judge
+        start untrained (see --discriminator-only-until); the epoch count goes on from the
+        file's. A file without style norms may seed a generator with them, as a checkpoint may."""
+        if list(meta.get("style_names", [])) != self.style_names:
+            raise DanceError(f"{path} generates {', '.join(meta.get('style_names', []))}, this run trains "
+                             f"{', '.join(self.style_names)}: give --styles to match the file")
+        if float(meta.get("width", -1)) != float(self.config["width"]) or \
+                int(meta.get("architecture_version", -1)) != int(self.G.version):
+            raise DanceError(f"{path} holds a generator of width {meta.get('width')} and architecture "
+                             f"{meta.get('architecture_version')}: give --width {meta.get('width')} --architecture "
+                             f"{meta.get('architecture_version')}")
+        if meta.get("style_norms") and not self.config["style_norms"]:
+            raise DanceError(f"{path} has style norms: give --style-norms")
+        from ..weights import check_shapes
+        from .export import NOT_EXPORTED
+
+        merged = self.G.state_dict()
+        unknown = sorted(set(tensors) - set(merged))
+        missing = sorted(k for k in set(merged) - set(tensors)
+                         if not k.endswith(NOT_EXPORTED + ("style_gain", "style_bias")))
+        if unknown or missing:
+            what = "its output filter" if "output_filter.taps" in unknown + missing else f"'{(unknown + missing)[0]}'"
+            raise DanceError(f"{path} does not match the generator this run builds ({what}): give the file's "
+                             f"settings (output filter {meta.get('output_filter', {}).get('power_share', 'none')})")
+        check_shapes(path, tensors, {name: merged[name].shape for name in tensors})
+        merged.update(tensors)
+        self.G.load_state_dict(merged)
+        self.epoch = int(meta.get("epochs", 0))
+
     def train_style_judge(self, log=None):
         """Train the style judge on this run's training windows (seeded; once per run,
         it is saved with every checkpoint)."""
@@ -913,6 +1010,11 @@ class GanTrainer:
             self.D_train(fake.detach(), frame_styles), fake_target)
         d_loss.backward()
         self.d_opt.step()
+        if self.epoch < self.config["discriminator_only_until"]:
+            losses = {"d": d_loss.item()}
+            if self.judge_opt is not None:
+                losses["judge"] = self.judge_step(real, fake, frame_styles[:, 0])
+            return losses
 
         self.g_opt.zero_grad(set_to_none=True)
         adv = bce(self.D_train(fake, frame_styles), torch.ones(b, device=self.device))
@@ -1138,7 +1240,7 @@ def run(args):
                            ("--spectrum-weight", args.spectrum_weight), ("--motion-weight", args.motion_weight),
                            ("--spread-weight", args.spread_weight), ("--kinetic-weight", args.kinetic_weight),
                            ("--contact-weight", args.contact_weight), ("--novelty-weight", args.novelty_weight),
-                           ("--body-weight", args.body_weight)):
+                           ("--body-weight", args.body_weight), ("--orientation-weight", args.orientation_weight)):
         if weight < 0:
             raise DanceError(f"{option} must be 0 (off) or positive, got {weight}")
     if args.judge_mode != "frozen" and args.style_weight <= 0:
@@ -1150,6 +1252,8 @@ def run(args):
         raise DanceError(f"--novelty-quantile must be between 0 and 1, got {args.novelty_quantile}")
     if not 0.0 <= args.part_mix <= 1.0:
         raise DanceError(f"--part-mix must be a share between 0 (off) and 1, got {args.part_mix}")
+    if args.discriminator_only_until < 0:
+        raise DanceError(f"--discriminator-only-until must be an epoch (0 = off), got {args.discriminator_only_until}")
     if args.context_steps < 0:
         raise DanceError(f"--context-steps must be 0 or more, got {args.context_steps}")
     if args.candidates < 1:
@@ -1160,7 +1264,7 @@ def run(args):
         raise DanceError(f"--tune-learning-rate must be positive, got {args.tune_learning_rate}")
     if args.tune_style and not (args.init_from or args.resume):
         raise DanceError(f"--tune-style {args.tune_style} tunes a trained generator: give its checkpoint with "
-                         "--init-from RUN/epochs/epN.pt")
+                         "--init-from RUN/epochs/epN.pt (or an exported .npz)")
     dist = _distributed()
     rank = dist.get_rank() if dist else 0
     os.makedirs(args.out, exist_ok=True)
@@ -1186,7 +1290,8 @@ def run(args):
         "tune_learning_rate": args.tune_learning_rate, "style_norms": args.style_norms,
         "novelty_weight": args.novelty_weight, "novelty_quantile": args.novelty_quantile,
         "body_weight": args.body_weight, "part_mix": args.part_mix, "part_mix_styles": args.part_mix_styles,
-        "centre_limbs": args.centre_limbs,
+        "centre_limbs": args.centre_limbs, "orientation_weight": args.orientation_weight,
+        "discriminator_only_until": args.discriminator_only_until,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))
@@ -1204,12 +1309,19 @@ def run(args):
             raise DanceError(f"--resume with different settings than the run in {args.out}: {', '.join(diff)}")
         trainer.load_state(state)
     elif args.init_from:
-        state = load_checkpoint(args.init_from)
-        trainer.load_state(state, generator_optimiser=args.tune_style is None, new_run=True)
+        if args.init_from.endswith(".npz"):
+            from .export import read_exported_generator
+
+            tensors, meta = read_exported_generator(args.init_from)
+            trainer.load_exported(tensors, meta, args.init_from)
+            there = {"meta_there": {k: v for k, v in meta.items() if k != "equaliser"}}
+        else:
+            state = load_checkpoint(args.init_from)
+            trainer.load_state(state, generator_optimiser=args.tune_style is None, new_run=True)
+            there = {"config_there": state.get("config", {})}
         if rank == 0:
             with open(os.path.join(args.out, "init.json"), "w") as f:
-                json.dump({"init_from": os.path.abspath(args.init_from), "epoch": trainer.epoch,
-                           "config_there": state.get("config", {})}, f, indent=2)
+                json.dump({"init_from": os.path.abspath(args.init_from), "epoch": trainer.epoch, **there}, f, indent=2)
     if rank == 0:
         with open(os.path.join(args.out, "config.json"), "w") as f:
             json.dump(config, f, indent=2)

@@ -25,9 +25,12 @@ from core.train.gan import (
     load_checkpoint,
     motion_mismatch,
     novelty_shortfall,
+    orientation_histograms,
+    orientation_mismatch,
     save_checkpoint,
     style_motion_reference,
     style_novelty_references,
+    style_orientation_quantiles,
     spectrum_mismatch,
     speed_spread_mismatch,
     style_speed_quantiles,
@@ -503,6 +506,69 @@ def test_training_with_the_novelty_term_reports_it_and_needs_the_trials():
         GanTrainer(windows, styles, ["a", "b", "c"], config)
 
 
+def test_orientation_histograms_are_the_independent_checks_own():
+    from core.metrics.independent import orientation_histograms as check_histograms
+
+    windows = tiny_data(5, count=3)[0].astype(np.float64)  # as window_features hands them to the check
+    ours = orientation_histograms(torch, torch.from_numpy(windows)).numpy()
+    assert np.allclose(ours, np.stack([check_histograms(w) for w in windows]), atol=1e-12)
+
+
+def arms_at(angle_degrees, count=8, frames=16, seed=0):
+    """(count, frames, 25, 2) standing figures whose arms (both elbows and wrists) point at
+    `angle_degrees` in the image plane, give or take a few degrees of sway."""
+    from core.skeleton import MIRROR
+
+    pose = np.zeros((25, 2), np.float32)
+    pose[:, 1] = np.linspace(3.0, 0.5, 25)
+    pose[:, 0] = np.random.default_rng(0).normal(0, 0.3, 25)
+    mirrored = pose[list(MIRROR)] * [-1.0, 1.0]
+    pose = 0.5 * (pose + mirrored)  # left and right mirror images of each other, as the reference's copies are
+    rng = np.random.default_rng(seed)
+    clips = np.repeat(pose[None, None], count, axis=0).repeat(frames, axis=1)
+    sway = np.radians(angle_degrees + rng.normal(0, 4, (count, frames)))
+    step = 0.8 * np.stack([np.cos(sway), np.sin(sway)], axis=-1)
+    for shoulder, elbow, wrist in ((2, 3, 4), (5, 6, 7)):
+        clips[:, :, elbow] = clips[:, :, shoulder] + step
+        clips[:, :, wrist] = clips[:, :, elbow] + step
+    return clips.astype(np.float32)
+
+
+def test_orientation_term_tells_where_the_limbs_point_and_a_step_turns_them_towards_the_real_ones():
+    real = arms_at(-90.0)  # arms hanging down
+    quantiles = style_orientation_quantiles(torch, real, np.zeros(len(real), int), 1)
+    labels = torch.zeros(len(real), dtype=torch.long)
+    same = orientation_mismatch(torch, torch.from_numpy(arms_at(-90.0, seed=1)), labels, quantiles).item()
+    raised = torch.from_numpy(arms_at(-60.0, seed=1)).requires_grad_(True)  # out by 30 degrees
+    term = orientation_mismatch(torch, raised, labels, quantiles)
+    assert same < 0.01 and term.item() > 5 * same
+    term.backward()
+    arms = [2, 4, 5, 7]  # shoulders and wrists: the gradient turns each straight arm about its elbow
+    assert torch.isfinite(raised.grad).all() and raised.grad[:, :, arms].abs().min() > 0
+    stepped = raised.detach().clone()
+    stepped[:, :, arms] -= 0.05 * raised.grad[:, :, arms] / raised.grad[:, :, arms].abs().max()
+    assert orientation_mismatch(torch, stepped, labels, quantiles).item() < term.item()
+
+
+def test_orientation_reference_pools_the_mirror_so_neither_side_is_the_style():
+    from core.metrics.independent import mirror_windows
+
+    right_only = arms_at(-90.0)
+    right_only[:, :, 6] = right_only[:, :, 5] + [0.8, 0.0]  # left arm out to the side, right arm down
+    right_only[:, :, 7] = right_only[:, :, 6] + [0.8, 0.0]
+    quantiles = style_orientation_quantiles(torch, right_only, np.zeros(len(right_only), int), 1)
+    labels = torch.zeros(len(right_only), dtype=torch.long)
+    as_is = orientation_mismatch(torch, torch.from_numpy(right_only), labels, quantiles).item()
+    mirrored = torch.from_numpy(mirror_windows(right_only).astype(np.float32))
+    assert orientation_mismatch(torch, mirrored, labels, quantiles).item() == pytest.approx(as_is, abs=1e-6)
+
+
+def test_training_with_the_orientation_term_reports_it_and_stays_finite():
+    losses_plain, losses, _, moved = trained_with_and_without({"orientation_weight": 100.0}, epochs=1)
+    assert "orientation" in losses and "orientation" not in losses_plain
+    assert 0.0 <= losses["orientation"] <= 1.0 and torch.isfinite(moved).all()
+
+
 def test_output_filter_is_the_generators_last_layer_and_removes_its_shake():
     losses_plain, _, plain, filtered = trained_with_and_without({"output_filter_share": 0.99}, epochs=1)
     assert high_band_share(filtered) < 0.2 * high_band_share(plain)
@@ -546,7 +612,8 @@ def test_default_training_has_no_filter_and_no_motion_term():
 
 @pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight", "--motion-weight", "--spread-weight",
                                     "--kinetic-weight", "--contact-weight", "--novelty-weight",
-                                    "--body-weight", "--part-mix"])
+                                    "--body-weight", "--orientation-weight", "--part-mix",
+                                    "--discriminator-only-until"])
 def test_negative_loss_weight_is_one_clear_line(tmp_path, option):
     cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
            option, "-1"]
@@ -653,6 +720,56 @@ def test_a_run_started_from_a_checkpoint_without_the_style_term_trains_its_own_j
     assert np.isfinite(losses["style"]) and losses["style"] > 0
 
 
+def test_an_exported_generator_seeds_a_run_and_the_discriminator_catches_up_first(tmp_path):
+    from core.train.export import export_generator, read_exported_generator
+
+    torch.set_num_threads(1)
+    windows, styles = tiny_data()
+    config = dict(CONFIG, output_filter_share=0.98, style_norms=True)
+    parent = GanTrainer(windows, styles, ["a", "b", "c"], config)
+    parent.train_epoch()
+    parent.G.eval()
+    path = str(tmp_path / "g.npz")
+    export_generator(parent.G, path, ["a", "b", "c"], extra={"epochs": 1})
+    tensors, meta = read_exported_generator(path)
+
+    seeded = GanTrainer(windows, styles, ["a", "b", "c"], dict(config, seed=9, discriminator_only_until=2))
+    seeded.load_exported(tensors, meta, path)
+    assert seeded.epoch == 1
+    for name, value in parent.G.state_dict().items():
+        if not name.endswith("num_batches_tracked"):
+            assert torch.equal(value, seeded.G.state_dict()[name]), name
+    before_g = {k: v.clone() for k, v in seeded.G.state_dict().items()}
+    before_d = {k: v.clone() for k, v in seeded.D.state_dict().items()}
+    losses = seeded.train_epoch()  # epoch 1 < 2: the discriminator alone learns
+    assert set(losses) == {"d"}
+    params = {n for n, _ in seeded.G.named_parameters()}
+    assert all(torch.equal(before_g[k], v) for k, v in seeded.G.state_dict().items() if k in params)
+    assert any(not torch.equal(before_d[k], v) for k, v in seeded.D.state_dict().items())
+    assert "l1" in seeded.train_epoch()  # from epoch 2 on the generator trains too
+    assert any(not torch.equal(before_g[k], v) for k, v in seeded.G.state_dict().items() if k in params)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"width": 0.5}, "--width 0.25"),
+    ({"style_norms": False}, "--style-norms"),
+    ({"output_filter_share": 0.0}, "output filter"),
+])
+def test_an_exported_generator_of_other_settings_is_refused_with_the_settings_to_give(tmp_path, change, message):
+    from core.train.export import export_generator, read_exported_generator
+
+    windows, styles = tiny_data()
+    config = dict(CONFIG, output_filter_share=0.98, style_norms=True)
+    parent = GanTrainer(windows, styles, ["a", "b", "c"], config)
+    path = str(tmp_path / "g.npz")
+    export_generator(parent.G.eval(), path, ["a", "b", "c"])
+    tensors, meta = read_exported_generator(path)
+    with pytest.raises(DanceError, match=message):
+        GanTrainer(windows, styles, ["a", "b", "c"], dict(config, **change)).load_exported(tensors, meta, path)
+    with pytest.raises(DanceError, match="generates a, b, c, this run trains a, b, z"):
+        GanTrainer(windows, styles, ["a", "b", "z"], config).load_exported(tensors, meta, path)
+
+
 def test_tuning_an_unknown_style_names_the_styles_there_are():
     from core.errors import DanceError
 
@@ -715,6 +832,16 @@ def test_train_gan_command_tunes_one_style_from_a_checkpoint_and_resumes(tmp_pat
         else:
             assert np.array_equal(one[key], mean[key]), key
     assert "batch_norm" not in GeneratorRuntime.load(str(tmp_path / "mean.npz")).meta
+    # the exported file seeds a new tune (all a shipped model keeps): discriminator first, then salsa
+    r = train(tmp_path / "from_npz", "--epochs", "5", *tune, "--init-from", str(tmp_path / "tuned.npz"),
+              "--discriminator-only-until", "4")
+    assert r.returncode == 0, r.stderr
+    log = [e for e in map(json.loads, open(tmp_path / "from_npz" / "log.jsonl")) if "epoch" in e]  # not the judge's
+    assert [e["epoch"] for e in log] == [4, 5] and "l1" not in log[0] and "l1" in log[1]
+    seeded = load_checkpoint(str(tmp_path / "from_npz" / "epochs" / "ep4.pt"))
+    assert all(torch.equal(tuned["G"][k], seeded["G"][k]) for k in tuned["G"] if not k.endswith("tracked"))
+    with open(tmp_path / "from_npz" / "init.json") as f:
+        assert json.load(f)["meta_there"]["training"]["tuned_style"] == "salsa"
 
 
 def test_tuning_a_style_with_style_norms_moves_only_its_own_rows():
