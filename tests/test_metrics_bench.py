@@ -11,7 +11,10 @@ def test_bench_prints_a_table_of_stages(capsys):
     assert "CPU cores" in out
     for stage in ("decode", "beats", "generate", "plant feet + beat sync", "lift", "total"):
         row = next(line for line in out.splitlines() if line.startswith(f"| {stage} |"))
-        assert float(row.split("|")[2]) > 0
+        seconds = float(row.split("|")[2])
+        # the feet and sync row is the difference of two fastest-of-3 timings: on a loaded machine
+        # the 8 s song's 15 ms of extra work can vanish in the noise, never go below zero
+        assert seconds >= 0 if stage == "plant feet + beat sync" else seconds > 0, row
 
 
 def test_bench_rejects_a_silly_length(capsys):

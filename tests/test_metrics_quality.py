@@ -191,3 +191,16 @@ def test_held_out_choices_show_a_split_that_holds_out_the_odd_trial_sets_the_cop
     line = format_held_out_choices("wave", choices, ["a", "odd"])
     assert "6 choices of 2 held-out trials" in line and "this split's (a, odd)" in line
     assert held_out_choices(windows, groups, 4) == []  # nothing left to compare with
+
+
+@pytest.mark.parametrize("script", ["check_motion_quality.py", "check_real_trials.py"])
+def test_the_checks_name_a_missing_motion_capture_folder_in_one_line(tmp_path, script):
+    import os
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    r = subprocess.run([sys.executable, os.path.join(root, "scripts", script), "--data", str(tmp_path / "nowhere")],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=120, check=False)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert str(tmp_path / "nowhere") in r.stderr and "--data" in r.stderr

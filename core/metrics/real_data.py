@@ -78,6 +78,8 @@ def load_mocap_folder(folder, fps, stride=32, progress=print):
     from ..data.repair import repair_glitches
     from ..data.resample import resample
 
+    if not os.path.isdir(folder):
+        raise DanceError(f"no motion-capture folder at {folder}: give the CMU folder (e.g. --data ../shared/data/cmu)")
     cache = _cache_path(folder, fps, stride)
     if os.path.isfile(cache):
         out = load_windows_npz(cache)
