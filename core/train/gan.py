@@ -62,6 +62,15 @@ linear classifier called 72-81 % of its windows ballet). W x the kinetic term's 
 matching on each clip's soft limb-orientation histograms (the independent check's own
 features, core/metrics/independent.py) against the style's real training windows and their
 mirror images: it holds how often each limb points which way, not which poses are danced.
+
+The rigidity term (`--rigidity-weight W`, not in the paper): the body term holds each bone's
+mean 2D length over a clip, not how much it stretches and shrinks within it. Measured on the
+check's dances (no beat sync, no foot planting): each bone's length varies within a window 1.2-1.9 x
+as much as in real motion of its style (mean coefficient of variation 0.31 / 0.21-0.27 / 0.28 against
+real 0.17 / 0.14-0.18 / 0.20, ballet / pop / salsa), pop's hip width 3-5 x (0.23-0.31 against 0.04-0.07),
+and pop's largest kinetic-FID gap is the right hip's horizontal energy (+2.2 to +3.8 held-out
+standard deviations, the pelvis pumping about the left hip). W x the kinetic term's rank matching on
+each clip's per-bone log coefficient of variation of length over the frames (BODY_BONES).
 """
 
 import contextlib
@@ -94,7 +103,7 @@ SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "ju
                                 "style_norms": False, "novelty_weight": 0.0, "novelty_quantile": 0.5, "body_weight": 0.0,
                                 "part_mix": 0.0, "part_mix_styles": None, "centre_limbs": False,
                                 "tune_learning_rate": TUNE_LEARNING_RATE, "orientation_weight": 0.0,
-                                "discriminator_only_until": 0}
+                                "discriminator_only_until": 0, "rigidity_weight": 0.0}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -183,6 +192,10 @@ def add_train_parser(sub):
                    help="weight of an extra generator loss: the kinetic term's rank matching on each clip's soft "
                         "histograms of where its limbs point in the image (the independent check's limb-orientation "
                         "features), against the style's real quantiles, left-right mirrored copies included; 0 = off")
+    p.add_argument("--rigidity-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: the kinetic term's rank matching on how much each bone's "
+                        "2D length varies within a clip (log coefficient of variation over the frames, the hip and "
+                        "shoulder widths included), against the style's real quantiles; 0 = off")
     p.add_argument("--novelty-quantile", type=float, default=0.5,
                    help="the novelty term's margin per style: this quantile of the training windows' distances "
                         "to the nearest window of another trial (how far one real performance is from the rest)")
@@ -499,6 +512,35 @@ def body_mismatch(torch, fake, styles, quantiles):
     return _rank_mismatch(torch, bone_statistics(torch, fake, BODY_BONES), styles, quantiles, _log_gap)
 
 
+RIGIDITY_FLOOR = 1e-3  # added to the coefficient of variation before its log: real bones vary by 1-20 %
+
+
+def bone_variation_statistics(torch, clips, bones=BODY_BONES):
+    """(B, T, 25, 2) -> (B, len(bones)): each bone's log coefficient of variation of its 2D
+    length over the clip's frames (standard deviation over mean): how much it stretches and
+    shrinks, whatever the body's size."""
+    ends = torch.tensor([j for j, _ in bones], device=clips.device)
+    starts = torch.tensor([p for _, p in bones], device=clips.device)
+    lengths = ((clips[:, :, ends] - clips[:, :, starts]) ** 2).sum(dim=-1).add(1e-12).sqrt()  # (B, T, bones)
+    # the variance's square root with an epsilon: a bone of constant length (std 0) keeps a finite gradient
+    variation = (lengths.var(dim=1) + 1e-12).sqrt() / lengths.mean(dim=1).clamp(min=1e-6)
+    return torch.log(variation + RIGIDITY_FLOOR)
+
+
+def style_rigidity_quantiles(torch, windows, styles, num_styles, chunk=1024):
+    """(num_styles, SPREAD_QUANTILES, len(BODY_BONES)): per style, quantiles 0..1 of the real
+    clips' bone_variation_statistics; a style without windows gets the floor's log."""
+    features = _per_clip(torch, windows, lambda clips: bone_variation_statistics(torch, clips.double()), chunk)
+    return _style_quantiles(torch, features, styles, num_styles, fill=math.log(RIGIDITY_FLOOR))
+
+
+def rigidity_mismatch(torch, fake, styles, quantiles):
+    """The rigidity term (--rigidity-weight): the kinetic term's rank matching on
+    bone_variation_statistics, so bones stretch and shrink within a clip as much as the
+    style's real ones do (foreshortening as the dancer turns), not more."""
+    return _rank_mismatch(torch, bone_variation_statistics(torch, fake), styles, quantiles, _log_gap)
+
+
 def style_kinetic_quantiles(torch, windows, styles, num_styles, fps, chunk=1024):
     """(num_styles, SPREAD_QUANTILES, 99): per style, quantiles 0..1 of the real clips'
     body_statistics; a style without windows gets zeros."""
@@ -784,6 +826,10 @@ class GanTrainer:
             banks, margins = style_novelty_references(torch, self.windows, self.styles, groups, len(style_names),
                                                       self.config["novelty_quantile"])
             self.novelty_reference = ([b if b is None else b.to(self.device) for b in banks], margins)
+        self.rigidity_reference = None
+        if self.config["rigidity_weight"] > 0:
+            self.rigidity_reference = style_rigidity_quantiles(torch, self.windows, self.styles,
+                                                               len(style_names)).to(self.device)
         self.orientation_reference = None
         if self.config["orientation_weight"] > 0:
             self.orientation_reference = style_orientation_quantiles(torch, self.windows, self.styles,
@@ -835,6 +881,8 @@ class GanTrainer:
              lambda fake, real, styles: novelty_shortfall(torch, fake, styles, *self.novelty_reference)),
             ("orientation", "orientation_weight",
              lambda fake, real, styles: orientation_mismatch(torch, fake, styles, self.orientation_reference)),
+            ("rigidity", "rigidity_weight",
+             lambda fake, real, styles: rigidity_mismatch(torch, fake, styles, self.rigidity_reference)),
         )
         return [(name, self.config[key], term) for name, key, term in terms if self.config[key] > 0]
 
@@ -1240,7 +1288,8 @@ def run(args):
                            ("--spectrum-weight", args.spectrum_weight), ("--motion-weight", args.motion_weight),
                            ("--spread-weight", args.spread_weight), ("--kinetic-weight", args.kinetic_weight),
                            ("--contact-weight", args.contact_weight), ("--novelty-weight", args.novelty_weight),
-                           ("--body-weight", args.body_weight), ("--orientation-weight", args.orientation_weight)):
+                           ("--body-weight", args.body_weight), ("--orientation-weight", args.orientation_weight),
+                           ("--rigidity-weight", args.rigidity_weight)):
         if weight < 0:
             raise DanceError(f"{option} must be 0 (off) or positive, got {weight}")
     if args.judge_mode != "frozen" and args.style_weight <= 0:
@@ -1291,7 +1340,7 @@ def run(args):
         "novelty_weight": args.novelty_weight, "novelty_quantile": args.novelty_quantile,
         "body_weight": args.body_weight, "part_mix": args.part_mix, "part_mix_styles": args.part_mix_styles,
         "centre_limbs": args.centre_limbs, "orientation_weight": args.orientation_weight,
-        "discriminator_only_until": args.discriminator_only_until,
+        "discriminator_only_until": args.discriminator_only_until, "rigidity_weight": args.rigidity_weight,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

@@ -27,10 +27,12 @@ from core.train.gan import (
     novelty_shortfall,
     orientation_histograms,
     orientation_mismatch,
+    rigidity_mismatch,
     save_checkpoint,
     style_motion_reference,
     style_novelty_references,
     style_orientation_quantiles,
+    style_rigidity_quantiles,
     spectrum_mismatch,
     speed_spread_mismatch,
     style_speed_quantiles,
@@ -569,6 +571,47 @@ def test_training_with_the_orientation_term_reports_it_and_stays_finite():
     assert 0.0 <= losses["orientation"] <= 1.0 and torch.isfinite(moved).all()
 
 
+def pumping_hips(amount, count=8, frames=32, seed=0):
+    """arms_at figures whose hip width swings by +-`amount` of itself within each clip (the
+    right hip moving in and out about the left one), as generated pop's pelvis does."""
+    clips = arms_at(-90.0, count, frames, seed)
+    phase = np.random.default_rng(seed).uniform(0, 2 * np.pi, (count, 1))
+    swing = 1.0 + amount * np.sin(np.linspace(0, 4 * np.pi, frames)[None] + phase)
+    left, right = clips[:, :, 12], clips[:, :, 9]
+    clips[:, :, 9] = left + swing[..., None] * (right - left)
+    return clips.astype(np.float32)
+
+
+def test_rigidity_term_tells_a_pumping_pelvis_and_a_step_steadies_it():
+    real = pumping_hips(0.02)  # real pop's hip width varies by a few percent within a clip
+    quantiles = style_rigidity_quantiles(torch, real, np.zeros(len(real), int), 1)
+    labels = torch.zeros(len(real), dtype=torch.long)
+    same = rigidity_mismatch(torch, torch.from_numpy(pumping_hips(0.02, seed=1)), labels, quantiles).item()
+    pumping = torch.from_numpy(pumping_hips(0.25, seed=1)).requires_grad_(True)
+    term = rigidity_mismatch(torch, pumping, labels, quantiles)
+    assert term.item() > 5 * max(same, 1e-3)
+    term.backward()
+    assert torch.isfinite(pumping.grad).all() and pumping.grad[:, :, 9].abs().max() > 0
+    stepped = pumping.detach().clone()  # the right hip alone: the other bones are as rigid as the reference's
+    stepped[:, :, 9] -= 0.01 * pumping.grad[:, :, 9] / pumping.grad[:, :, 9].abs().max()
+    assert rigidity_mismatch(torch, stepped, labels, quantiles).item() < term.item()
+
+
+def test_rigidity_term_does_not_mind_the_body_size():
+    real = pumping_hips(0.05)
+    quantiles = style_rigidity_quantiles(torch, real, np.zeros(len(real), int), 1)
+    labels = torch.zeros(len(real), dtype=torch.long)
+    as_is = rigidity_mismatch(torch, torch.from_numpy(real), labels, quantiles).item()
+    bigger = rigidity_mismatch(torch, torch.from_numpy(1.7 * real), labels, quantiles).item()
+    assert bigger == pytest.approx(as_is, abs=3e-3)  # a pumping pelvis scores 0.28
+
+
+def test_training_with_the_rigidity_term_reports_it_and_stays_finite():
+    losses_plain, losses, _, moved = trained_with_and_without({"rigidity_weight": 30.0}, epochs=1)
+    assert "rigidity" in losses and "rigidity" not in losses_plain
+    assert losses["rigidity"] >= 0.0 and torch.isfinite(moved).all()
+
+
 def test_output_filter_is_the_generators_last_layer_and_removes_its_shake():
     losses_plain, _, plain, filtered = trained_with_and_without({"output_filter_share": 0.99}, epochs=1)
     assert high_band_share(filtered) < 0.2 * high_band_share(plain)
@@ -612,7 +655,7 @@ def test_default_training_has_no_filter_and_no_motion_term():
 
 @pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight", "--motion-weight", "--spread-weight",
                                     "--kinetic-weight", "--contact-weight", "--novelty-weight",
-                                    "--body-weight", "--orientation-weight", "--part-mix",
+                                    "--body-weight", "--orientation-weight", "--rigidity-weight", "--part-mix",
                                     "--discriminator-only-until"])
 def test_negative_loss_weight_is_one_clear_line(tmp_path, option):
     cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
