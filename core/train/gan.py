@@ -481,12 +481,16 @@ def _log_gap(ordered, target):
     return (ordered - target).abs()
 
 
-def bone_statistics(torch, clips, bones=BONES):
-    """(B, T, 25, 2) -> (B, len(bones)): each bone's log mean 2D length over the clip."""
+def bone_lengths(torch, clips, bones=BONES):
+    """(B, T, 25, 2) -> (B, T, len(bones)): each bone's 2D length in every frame."""
     ends = torch.tensor([j for j, _ in bones], device=clips.device)
     starts = torch.tensor([p for _, p in bones], device=clips.device)
-    lengths = ((clips[:, :, ends] - clips[:, :, starts]) ** 2).sum(dim=-1).add(1e-12).sqrt().mean(dim=1)
-    return torch.log(lengths + KINETIC_FLOOR)
+    return ((clips[:, :, ends] - clips[:, :, starts]) ** 2).sum(dim=-1).add(1e-12).sqrt()
+
+
+def bone_statistics(torch, clips, bones=BONES):
+    """(B, T, 25, 2) -> (B, len(bones)): each bone's log mean 2D length over the clip."""
+    return torch.log(bone_lengths(torch, clips, bones).mean(dim=1) + KINETIC_FLOOR)
 
 
 def body_statistics(torch, clips, fps):
@@ -519,9 +523,7 @@ def bone_variation_statistics(torch, clips, bones=BODY_BONES):
     """(B, T, 25, 2) -> (B, len(bones)): each bone's log coefficient of variation of its 2D
     length over the clip's frames (standard deviation over mean): how much it stretches and
     shrinks, whatever the body's size."""
-    ends = torch.tensor([j for j, _ in bones], device=clips.device)
-    starts = torch.tensor([p for _, p in bones], device=clips.device)
-    lengths = ((clips[:, :, ends] - clips[:, :, starts]) ** 2).sum(dim=-1).add(1e-12).sqrt()  # (B, T, bones)
+    lengths = bone_lengths(torch, clips, bones)
     # the variance's square root with an epsilon: a bone of constant length (std 0) keeps a finite gradient
     variation = (lengths.var(dim=1) + 1e-12).sqrt() / lengths.mean(dim=1).clamp(min=1e-6)
     return torch.log(variation + RIGIDITY_FLOOR)
