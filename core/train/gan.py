@@ -805,22 +805,12 @@ class GanTrainer:
         if self.config["motion_weight"] > 0:
             self.motion_reference = tuple(r.to(self.device) for r in style_motion_reference(
                 torch, self.windows, self.styles, len(style_names)))
-        self.spread_reference = None
-        if self.config["spread_weight"] > 0:
-            self.spread_reference = style_speed_quantiles(torch, self.windows, self.styles,
-                                                          len(style_names)).to(self.device)
-        self.body_reference = None
-        if self.config["body_weight"] > 0:
-            self.body_reference = style_bone_quantiles(torch, self.windows, self.styles,
-                                                       len(style_names)).to(self.device)
-        self.kinetic_reference = None
-        if self.config["kinetic_weight"] > 0:
-            self.kinetic_reference = style_kinetic_quantiles(torch, self.windows, self.styles, len(style_names),
-                                                             config.get("fps", 24.0)).to(self.device)
-        self.contact_reference = None
-        if self.config["contact_weight"] > 0:
-            self.contact_reference = style_contact_shares(torch, self.windows, self.styles,
-                                                          len(style_names)).to(self.device)
+        self.spread_reference = self._style_reference("spread_weight", style_speed_quantiles)
+        self.body_reference = self._style_reference("body_weight", style_bone_quantiles)
+        fps = config.get("fps", 24.0)
+        self.kinetic_reference = self._style_reference(
+            "kinetic_weight", lambda *data: style_kinetic_quantiles(*data, fps))
+        self.contact_reference = self._style_reference("contact_weight", style_contact_shares)
         self.novelty_reference = None
         if self.config["novelty_weight"] > 0:
             if groups is None:
@@ -828,14 +818,8 @@ class GanTrainer:
             banks, margins = style_novelty_references(torch, self.windows, self.styles, groups, len(style_names),
                                                       self.config["novelty_quantile"])
             self.novelty_reference = ([b if b is None else b.to(self.device) for b in banks], margins)
-        self.rigidity_reference = None
-        if self.config["rigidity_weight"] > 0:
-            self.rigidity_reference = style_rigidity_quantiles(torch, self.windows, self.styles,
-                                                               len(style_names)).to(self.device)
-        self.orientation_reference = None
-        if self.config["orientation_weight"] > 0:
-            self.orientation_reference = style_orientation_quantiles(torch, self.windows, self.styles,
-                                                                     len(style_names)).to(self.device)
+        self.rigidity_reference = self._style_reference("rigidity_weight", style_rigidity_quantiles)
+        self.orientation_reference = self._style_reference("orientation_weight", style_orientation_quantiles)
         self.part_mixer = None
         if self.config["part_mix"] > 0:
             if groups is None:
@@ -969,6 +953,13 @@ class GanTrainer:
             else:
                 judge.load_state_dict(state["judge"])
                 self.judge = freeze(judge).to(self.device)
+
+    def _style_reference(self, weight_key, build):
+        """A term's real reference, `build(torch, windows, styles, num_styles)` of this run's
+        training windows on its device, or None when the term's weight is 0 (off)."""
+        if self.config[weight_key] <= 0:
+            return None
+        return build(self.torch, self.windows, self.styles, len(self.style_names)).to(self.device)
 
     def load_exported(self, tensors, meta, path):
         """Seed this run's generator with an exported one (read_exported_generator): the only
