@@ -92,7 +92,8 @@ from ..skeleton import JOINT_INDEX, LIMBS, MID_HIP, PARENTS
 from .style_judge import JUDGE_FILTERS, JUDGE_MODES
 
 L1_WEIGHT = 100.0
-TUNE_LEARNING_RATE = 2e-3  # Adam on the tuned style's rows (the generator's own rate)
+GENERATOR_LEARNING_RATE = 2e-3  # Adam on the generator (the paper's rate; every shipped network was trained at it)
+TUNE_LEARNING_RATE = GENERATOR_LEARNING_RATE  # Adam on the tuned style's rows
 CANDIDATES = 8  # noise samples searched per real clip by the "nearest" L1 term
 # what runs saved before a setting existed were trained with, so --resume still matches them;
 # also the trainer's defaults for these settings
@@ -103,7 +104,8 @@ SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "ju
                                 "style_norms": False, "novelty_weight": 0.0, "novelty_quantile": 0.5, "body_weight": 0.0,
                                 "part_mix": 0.0, "part_mix_styles": None, "centre_limbs": False,
                                 "tune_learning_rate": TUNE_LEARNING_RATE, "orientation_weight": 0.0,
-                                "discriminator_only_until": 0, "rigidity_weight": 0.0}
+                                "discriminator_only_until": 0, "rigidity_weight": 0.0,
+                                "learning_rate": GENERATOR_LEARNING_RATE}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -224,6 +226,10 @@ def add_train_parser(sub):
                    help="put the neck and mid-hip on the midpoints of the shoulders and hips after the generator, "
                         "in training as the runtime always does (core/motion/midpoints.py: each pair of limbs moves "
                         "rigidly), so every loss scores the skeleton that ships")
+    p.add_argument("--learning-rate", type=float, default=GENERATOR_LEARNING_RATE,
+                   help=f"Adam's learning rate for the whole generator (default {GENERATOR_LEARNING_RATE:g}, the "
+                        "paper's), e.g. lower to go on training a trained network (--init-from) in smaller steps; "
+                        "--tune-style uses --tune-learning-rate instead")
     p.add_argument("--tune-learning-rate", type=float, default=TUNE_LEARNING_RATE,
                    help=f"Adam's learning rate for --tune-style (default {TUNE_LEARNING_RATE:g}, the generator's own)")
     p.add_argument("--init-from", default=None, metavar="CHECKPOINT",
@@ -790,7 +796,7 @@ class GanTrainer:
         self.D = Discriminator(len(style_names), width=config["width"]).to(self.device)
         xavier_init(self.G)
         xavier_init(self.D)
-        self.g_opt = torch.optim.Adam(self.G.parameters(), lr=2e-3, betas=(0.5, 0.999))
+        self.g_opt = torch.optim.Adam(self.G.parameters(), lr=self.config["learning_rate"], betas=(0.5, 0.999))
         if config.get("d_optimizer", "sgd") == "adam":
             self.d_opt = torch.optim.Adam(self.D.parameters(), lr=2e-4, betas=(0.5, 0.999))
         else:
@@ -937,6 +943,8 @@ class GanTrainer:
                              f"{'on' if there.get('style_norms') else 'off'})")
         if generator_optimiser:
             self.g_opt.load_state_dict(state["g_opt"])
+            for group in self.g_opt.param_groups:  # the saved state carries the saved run's rate: this run's counts
+                group["lr"] = self.config["learning_rate"]
         self.d_opt.load_state_dict(state["d_opt"])
         self.epoch = int(state["epoch"])
         if self.config["style_weight"] > 0:
@@ -1302,8 +1310,9 @@ def run(args):
         raise DanceError(f"--candidates must be 1 or more, got {args.candidates}")
     if args.init_from and args.resume:
         raise DanceError("--init-from starts a new run from a checkpoint and --resume continues this one: give one")
-    if not args.tune_learning_rate > 0:
-        raise DanceError(f"--tune-learning-rate must be positive, got {args.tune_learning_rate}")
+    for flag, rate in (("--learning-rate", args.learning_rate), ("--tune-learning-rate", args.tune_learning_rate)):
+        if not rate > 0:
+            raise DanceError(f"{flag} must be positive, got {rate}")
     if args.tune_style and not (args.init_from or args.resume):
         raise DanceError(f"--tune-style {args.tune_style} tunes a trained generator: give its checkpoint with "
                          "--init-from RUN/epochs/epN.pt (or an exported .npz)")
@@ -1329,7 +1338,8 @@ def run(args):
         "motion_weight": args.motion_weight, "context_steps": args.context_steps, "split": args.split,
         "spread_weight": args.spread_weight, "kinetic_weight": args.kinetic_weight,
         "contact_weight": args.contact_weight, "tune_style": args.tune_style,
-        "tune_learning_rate": args.tune_learning_rate, "style_norms": args.style_norms,
+        "learning_rate": args.learning_rate, "tune_learning_rate": args.tune_learning_rate,
+        "style_norms": args.style_norms,
         "novelty_weight": args.novelty_weight, "novelty_quantile": args.novelty_quantile,
         "body_weight": args.body_weight, "part_mix": args.part_mix, "part_mix_styles": args.part_mix_styles,
         "centre_limbs": args.centre_limbs, "orientation_weight": args.orientation_weight,

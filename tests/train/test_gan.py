@@ -656,7 +656,7 @@ def test_default_training_has_no_filter_and_no_motion_term():
 @pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight", "--motion-weight", "--spread-weight",
                                     "--kinetic-weight", "--contact-weight", "--novelty-weight",
                                     "--body-weight", "--orientation-weight", "--rigidity-weight", "--part-mix",
-                                    "--discriminator-only-until"])
+                                    "--discriminator-only-until", "--learning-rate", "--tune-learning-rate"])
 def test_negative_loss_weight_is_one_clear_line(tmp_path, option):
     cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
            option, "-1"]
@@ -761,6 +761,26 @@ def test_a_run_started_from_a_checkpoint_without_the_style_term_trains_its_own_j
     styled.train_style_judge()
     losses = styled.train_epoch()
     assert np.isfinite(losses["style"]) and losses["style"] > 0
+
+
+def test_learning_rate_sets_how_far_one_step_moves_the_generator_even_from_a_checkpoint_of_another(tmp_path):
+    torch.set_num_threads(1)
+    windows, styles = tiny_data()
+    parent = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
+    parent.train_epoch()
+    state = load_checkpoint(save_checkpoint(parent, str(tmp_path)))
+
+    def moved(rate):
+        child = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, learning_rate=rate))
+        child.load_state(state, new_run=True)  # --init-from RUN/epochs/epN.pt: the parent's optimiser, this rate
+        assert [group["lr"] for group in child.g_opt.param_groups] == [rate]
+        before = torch.cat([p.detach().flatten().clone() for p in child.G.parameters()])
+        child.train_epoch()
+        return (torch.cat([p.detach().flatten() for p in child.G.parameters()]) - before).abs().max().item()
+
+    assert GanTrainer(windows, styles, ["a", "b", "c"], CONFIG).g_opt.param_groups[0]["lr"] == 2e-3
+    slow, fast = moved(2e-5), moved(2e-3)
+    assert 0 < slow < fast / 10
 
 
 def test_an_exported_generator_seeds_a_run_and_the_discriminator_catches_up_first(tmp_path):
