@@ -747,12 +747,17 @@ def test_tuning_a_style_moves_its_dance_and_leaves_every_other_style_untouched()
     assert any(not torch.equal(a, b) for a, b in zip(parent.D.state_dict().values(), tuned.D.state_dict().values()))
 
 
-def test_a_run_started_from_a_checkpoint_without_the_style_term_trains_its_own_judge(tmp_path):
+def _one_epoch_checkpoint(tmp_path):
+    """(windows, styles, saved state) of a run of the tiny data trained one epoch, as --init-from reads it."""
     torch.set_num_threads(1)
     windows, styles = tiny_data()
     parent = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
     parent.train_epoch()
-    state = load_checkpoint(save_checkpoint(parent, str(tmp_path)))
+    return windows, styles, load_checkpoint(save_checkpoint(parent, str(tmp_path)))
+
+
+def test_a_run_started_from_a_checkpoint_without_the_style_term_trains_its_own_judge(tmp_path):
+    windows, styles, state = _one_epoch_checkpoint(tmp_path)
     styled = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, style_weight=1.0))
     with pytest.raises(DanceError, match="without --style-weight"):
         styled.load_state(state)  # resuming it with the term added is refused
@@ -764,11 +769,7 @@ def test_a_run_started_from_a_checkpoint_without_the_style_term_trains_its_own_j
 
 
 def test_learning_rate_sets_how_far_one_step_moves_the_generator_even_from_a_checkpoint_of_another(tmp_path):
-    torch.set_num_threads(1)
-    windows, styles = tiny_data()
-    parent = GanTrainer(windows, styles, ["a", "b", "c"], CONFIG)
-    parent.train_epoch()
-    state = load_checkpoint(save_checkpoint(parent, str(tmp_path)))
+    windows, styles, state = _one_epoch_checkpoint(tmp_path)
 
     def moved(rate):
         child = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, learning_rate=rate))
