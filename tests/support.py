@@ -35,3 +35,13 @@ def paper_layout_dataset(root, clips_per_style=3, frames=120, styles=("ballet", 
                 pose = np.stack([300.0 + 200.0 * STANDING[:, 0], 400.0 - 200.0 * STANDING[:, 2]], -1)  # pixels, y down
                 pose[4, 0] += 40.0 * np.sin(0.2 * (s + 1) * f + phase)
                 np.save(folder / f"{f:05d}.npy", pose.astype(np.float32))
+
+
+def tiny_data(seed=0, count=32):
+    """`count` 64-frame BODY_25 windows of three styles (0, 1, 2 in turn): a seeded pose
+    swaying on sines, enough for a training step to mean something."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 2 * np.pi, 64)[None, :, None, None]
+    base = rng.normal(0, 1, (1, 1, 25, 2))
+    windows = base + 0.3 * np.sin(t + rng.uniform(0, 6, (count, 1, 25, 2)))
+    return windows.astype(np.float32), np.arange(count) % 3

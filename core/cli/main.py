@@ -16,6 +16,7 @@ COMMANDS = {
     "export": ".export",
     "evaluate": ".evaluate",
     "bench": ".bench",
+    "merge": ".merge",
 }
 
 

@@ -89,6 +89,7 @@ from ..errors import DanceError
 from ..metrics.independent import ANGLE_BINS, LIMB_BONES, mirror_windows
 from ..motion.latent import sample_gp_noise
 from ..skeleton import JOINT_INDEX, LIMBS, MID_HIP, PARENTS
+from .merge import style_axis  # the rows a tune trains are the rows a merge of tunes takes
 from .style_judge import JUDGE_FILTERS, JUDGE_MODES
 
 L1_WEIGHT = 100.0
@@ -890,8 +891,7 @@ class GanTrainer:
         index = self.style_names.index(name)
         for p in self.G.parameters():
             p.requires_grad_(False)
-        tuned = [(self.G.style_embedding.weight, 0)]  # (parameter, its style axis)
-        tuned += [(p, 1) for n, p in self.G.named_parameters() if n.endswith(("style_gain", "style_bias"))]
+        tuned = [(p, style_axis(n)) for n, p in self.G.named_parameters() if style_axis(n) is not None]
         for p, axis in tuned:
             p.requires_grad_(True)
             shape = [1] * p.dim()

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 import torch
-from support import paper_layout_dataset
+from support import paper_layout_dataset, tiny_data
 
 from core.errors import DanceError
 from core.train.gan import (
@@ -44,14 +44,6 @@ from core.train.gan import (
 )
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-
-def tiny_data(seed=0, count=32):
-    rng = np.random.default_rng(seed)
-    t = np.linspace(0, 2 * np.pi, 64)[None, :, None, None]
-    base = rng.normal(0, 1, (1, 1, 25, 2))
-    windows = base + 0.3 * np.sin(t + rng.uniform(0, 6, (count, 1, 25, 2)))
-    return windows.astype(np.float32), np.arange(count) % 3
 
 
 CONFIG = {"seed": 3, "batch_size": 4, "windows_per_epoch": 8, "width": 0.25}
