@@ -8,7 +8,14 @@ Tunes of different styles from one parent change disjoint arrays, and a file hol
 tune's rows dances every tuned style as its tune does and every other style as the parent.
 So styles can be tuned side by side (one run per core) and put together afterwards.
 
-Pure numpy: works on exported `.npz` files (`python -m core export`)."""
+Works on exported `.npz` files (`python -m core export`), in numpy; only
+`recalibrate_exported` needs torch.
+
+Measured (2026-12-23, model card): a tune learns its rows against the parent's frozen
+batch-norm statistics, which no longer describe the tuned network's activations. A ballet
+tune that moved at 1.30 x real speed as trained moved at 1.06 x once the statistics were
+measured afresh on it, passing every bound. Measuring them again changes every style a
+little, so a recalibrated merge is no longer exact: check every style after it."""
 
 import numpy as np
 
@@ -97,3 +104,25 @@ def merge_style_tunes(parent_path, tune_paths, out_path):
     meta["merged_tunes"] = by_style
     save_weights(out_path, merged, meta)
     return by_style
+
+
+def recalibrate_exported(path, seed=0):
+    """Measure the batch-norm statistics of the exported generator at `path` afresh
+    (core/train/average.py: seeded noise, styles balanced, dropout off) and write it back."""
+    from ..motion.models import Generator, filter_taps_of, has_style_norms
+    from .average import recalibrate_generator
+    from .export import export_generator, generator_meta, read_exported_generator
+
+    tensors, meta = read_exported_generator(path)
+    generator = Generator(len(meta["style_names"]), width=meta["width"], version=meta["architecture_version"],
+                          filter_taps=filter_taps_of(tensors), style_norms=has_style_norms(tensors))
+    state = generator.state_dict()
+    state.update(tensors)
+    generator.load_state_dict(state)
+    recalibrate_generator(generator, seed=seed)
+    own = set(generator_meta(generator, meta["style_names"]))
+    extra = {k: v for k, v in meta.items() if k not in own}
+    extra["batch_norm"] = "recalibrated (dropout off)"
+    export_generator(generator, path, meta["style_names"], fps=meta["fps"], normalisation=meta.get("normalisation"),
+                     extra=extra)
+    return path

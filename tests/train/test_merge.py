@@ -9,9 +9,10 @@ from support import tiny_data
 
 from core.errors import DanceError
 from core.motion.runtime import GeneratorRuntime
+from core.train.average import recalibrate_generator
 from core.train.export import export_generator
 from core.train.gan import GanTrainer
-from core.train.merge import merge_style_tunes
+from core.train.merge import merge_style_tunes, recalibrate_exported
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 STYLES = ["a", "b", "c"]
@@ -38,6 +39,9 @@ def family(tmp_path_factory):
         tune.load_state(parent.state(), generator_optimiser=False)
         tune.train_epoch()
         files[style] = _export(tune, root / f"tune_{style}.npz", tuned_style=style)
+        if style == "a":  # the tuned network with batch-norm statistics measured afresh on it
+            recalibrate_generator(tune.G, seed=0)
+            files["a_recalibrated"] = _export(tune, root / "tune_a_recalibrated.npz")
     parent.train_epoch()
     files["whole"] = _export(parent, root / "whole.npz")
     files["root"] = root
@@ -64,6 +68,19 @@ def test_a_merge_of_two_tunes_dances_each_tuned_style_as_its_tune_and_the_other_
     assert set(meta["merged_tunes"]) == {"a", "c"} and "tuned_style" not in meta["training"]
 
 
+def test_recalibrating_a_merge_measures_batch_norm_on_the_merged_network(family, tmp_path):
+    out = str(tmp_path / "merged.npz")
+    merge_style_tunes(family["parent"], [family["a"]], out)
+    recalibrate_exported(out, seed=0)
+    merged, want = np.load(out, allow_pickle=False), np.load(family["a_recalibrated"], allow_pickle=False)
+    parent = np.load(family["parent"], allow_pickle=False)
+    stats = [k for k in want.files if k.endswith("running_mean")]
+    assert stats and all(np.array_equal(merged[k], want[k]) for k in want.files if k != "__meta__")
+    assert any(not np.array_equal(merged[k], parent[k]) for k in stats)
+    assert GeneratorRuntime.load(out).meta["batch_norm"] == "recalibrated (dropout off)"
+    assert set(GeneratorRuntime.load(out).meta["merged_tunes"]) == {"a"}
+
+
 def test_merge_refuses_what_is_not_a_tune_of_the_parent(family, tmp_path):
     out = str(tmp_path / "m.npz")
     with pytest.raises(DanceError, match="not a style tune"):
@@ -84,9 +101,10 @@ def test_merge_command_writes_a_file_and_never_replaces_one_without_force(family
                               capture_output=True, text=True, timeout=120, check=False)
 
     out = str(tmp_path / "merged.npz")
-    r = merge(family["parent"], family["a"], family["c"], "--out", out)
+    r = merge(family["parent"], family["a"], family["c"], "--out", out, "--recalibrate")
     assert r.returncode == 0, r.stderr
     assert "a: from" in r.stdout and "train equaliser" in r.stdout
+    assert GeneratorRuntime.load(out).meta["batch_norm"] == "recalibrated (dropout off)"
     first = os.path.getmtime(out)
     r = merge(family["parent"], family["c"], "--out", out)
     assert r.returncode == 2 and "--force" in r.stderr and "Traceback" not in r.stderr
