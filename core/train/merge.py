@@ -108,7 +108,8 @@ def merge_style_tunes(parent_path, tune_paths, out_path):
 
 def recalibrate_exported(path, seed=0):
     """Measure the batch-norm statistics of the exported generator at `path` afresh
-    (core/train/average.py: seeded noise, styles balanced, dropout off) and write it back."""
+    (core/train/average.py: seeded noise, styles balanced, dropout off) and write it back,
+    without an equaliser (fit one again: it was fitted to the network's old dances)."""
     from ..motion.models import Generator, filter_taps_of, has_style_norms
     from .average import recalibrate_generator
     from .export import export_generator, generator_meta, read_exported_generator
@@ -121,7 +122,7 @@ def recalibrate_exported(path, seed=0):
     generator.load_state_dict(state)
     recalibrate_generator(generator, seed=seed)
     own = set(generator_meta(generator, meta["style_names"]))
-    extra = {k: v for k, v in meta.items() if k not in own}
+    extra = {k: v for k, v in meta.items() if k not in own and k != "equaliser"}  # fitted to the old statistics
     extra["batch_norm"] = "recalibrated (dropout off)"
     export_generator(generator, path, meta["style_names"], fps=meta["fps"], normalisation=meta.get("normalisation"),
                      extra=extra)

@@ -111,3 +111,17 @@ def test_merge_command_writes_a_file_and_never_replaces_one_without_force(family
     assert os.path.getmtime(out) == first
     r = merge(family["parent"], family["whole"], "--out", str(tmp_path / "x.npz"))
     assert r.returncode == 2 and "whole.npz is not a style tune" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_recalibrating_drops_an_equaliser_fitted_to_the_old_statistics(family, tmp_path):
+    from core.motion.runtime import KIND, SUPPORTED_VERSIONS
+    from core.weights import load_weights, save_weights
+
+    arrays, meta = load_weights(family["parent"], KIND, SUPPORTED_VERSIONS)
+    arrays["equaliser.taps"] = np.ones((3, 5), dtype=np.float32)
+    path = str(tmp_path / "equalised.npz")
+    save_weights(path, arrays, dict(meta, equaliser={"taps": 5, "parts": ["driven"]}))
+    assert GeneratorRuntime.load(path).equaliser_taps is not None
+    recalibrate_exported(path)
+    runtime = GeneratorRuntime.load(path)
+    assert runtime.equaliser_taps is None and "equaliser" not in runtime.meta
