@@ -26,11 +26,7 @@ def run(args):
         raise DanceError(f"--out must end in .npz: {args.out}")
     if os.path.exists(args.out) and not args.force:
         raise DanceError(f"{args.out} exists: choose another --out, or pass --force to replace it")
-    merged = merge_style_tunes(args.parent, args.tunes, args.out)
-    if args.recalibrate:
-        from ..train.merge import recalibrate_exported
-
-        recalibrate_exported(args.out, seed=args.seed)
+    merged = merge_style_tunes(args.parent, args.tunes, args.out, recalibrate=args.recalibrate, seed=args.seed)
     for style, tune in merged.items():
         print(f"{style}: from {tune['file']} (epoch {tune['epochs']})")
     print(f"wrote {args.out}; fit its equaliser next: python -m core train equaliser --weights {args.out} "

@@ -92,9 +92,12 @@ def _leaky(x):
     return np.where(x > 0, x, x * np.float32(LEAKY_SLOPE))
 
 
+EQUALISER_PREFIX = "equaliser."  # every equaliser array's name starts so
+
+
 def equaliser_array(part):
     """The weights-file array holding an equaliser curve's taps (core.motion.equaliser.PARTS)."""
-    return "equaliser.taps" if part == "driven" else f"equaliser.{part}_taps"
+    return f"{EQUALISER_PREFIX}taps" if part == "driven" else f"{EQUALISER_PREFIX}{part}_taps"
 
 
 class GeneratorRuntime:

@@ -3,7 +3,7 @@
 import numpy as np
 
 from ..errors import DanceError
-from ..motion.runtime import KIND, SUPPORTED_VERSIONS
+from ..motion.runtime import EQUALISER_PREFIX, KIND, SUPPORTED_VERSIONS
 from ..weights import load_weights, save_weights
 
 DEFAULT_NORMALISATION = {"method": "root_window"}
@@ -47,13 +47,17 @@ def filter_description(taps, fps, power_share=None):
             **({"power_share": float(power_share)} if power_share else {})}
 
 
-def export_generator(generator, path, style_names, fps=24.0, normalisation=None, extra=None):
-    arrays = {
+def exported_arrays(generator):
+    """The generator's state as a weights file holds it: numpy arrays by state-dict name."""
+    return {
         name: tensor.detach().cpu().numpy()
         for name, tensor in generator.state_dict().items()
         if not name.endswith(NOT_EXPORTED)
     }
-    save_weights(path, arrays, generator_meta(generator, style_names, fps, normalisation, extra))
+
+
+def export_generator(generator, path, style_names, fps=24.0, normalisation=None, extra=None):
+    save_weights(path, exported_arrays(generator), generator_meta(generator, style_names, fps, normalisation, extra))
     return path
 
 
@@ -80,5 +84,5 @@ def read_exported_generator(path):
 
     arrays, meta = load_weights(path, KIND, SUPPORTED_VERSIONS)
     tensors = {name: torch.from_numpy(np.array(value)) for name, value in arrays.items()
-               if not name.startswith("equaliser.")}
+               if not name.startswith(EQUALISER_PREFIX)}
     return tensors, meta

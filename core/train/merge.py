@@ -20,10 +20,9 @@ little, so a recalibrated merge is no longer exact: check every style after it."
 import numpy as np
 
 from ..errors import DanceError
-from ..motion.runtime import KIND, SUPPORTED_VERSIONS
+from ..motion.runtime import EQUALISER_PREFIX, KIND, SUPPORTED_VERSIONS
 from ..weights import load_weights, save_weights
 
-EQUALISER_PREFIX = "equaliser."
 # shared arrays may differ by the rounding of averaging identical checkpoints
 SHARED_TOLERANCE = 1e-6
 
@@ -70,9 +69,10 @@ def _without_equaliser(arrays, meta):
     return arrays, meta
 
 
-def merge_style_tunes(parent_path, tune_paths, out_path):
-    """Write the parent with each tune's style rows to `out_path`; returns {style: {"file", "epochs"...}}
-    as the file's metadata records it ("merged_tunes").
+def merge_style_tunes(parent_path, tune_paths, out_path, recalibrate=False, seed=0):
+    """Write the parent with each tune's style rows to `out_path` (with `recalibrate`, its
+    batch-norm statistics measured afresh first: `recalibrated`); returns {style: {"file",
+    "epochs"...}} as the file's metadata records it ("merged_tunes").
     Equalisers are dropped (one is fitted to a network's own dances: fit it again on the
     merged file with `python -m core train equaliser`)."""
     parent, parent_meta = _without_equaliser(*load_weights(parent_path, KIND, SUPPORTED_VERSIONS))
@@ -102,19 +102,23 @@ def merge_style_tunes(parent_path, tune_paths, out_path):
     meta = dict(parent_meta)
     meta["training"] = {k: v for k, v in parent_meta.get("training", {}).items() if k != "tuned_style"}
     meta["merged_tunes"] = by_style
+    if recalibrate:
+        merged, meta = recalibrated(merged, meta, seed=seed)
     save_weights(out_path, merged, meta)
     return by_style
 
 
-def recalibrate_exported(path, seed=0):
-    """Measure the batch-norm statistics of the exported generator at `path` afresh
-    (core/train/average.py: seeded noise, styles balanced, dropout off) and write it back,
-    without an equaliser (fit one again: it was fitted to the network's old dances)."""
+def recalibrated(arrays, meta, seed=0):
+    """A generator's arrays and metadata (without an equaliser) with its batch-norm
+    statistics measured afresh (core/train/average.py: seeded noise, styles balanced,
+    dropout off). Needs torch."""
+    import torch
+
     from ..motion.models import Generator, filter_taps_of, has_style_norms
     from .average import recalibrate_generator
-    from .export import export_generator, generator_meta, read_exported_generator
+    from .export import exported_arrays, generator_meta
 
-    tensors, meta = read_exported_generator(path)
+    tensors = {name: torch.from_numpy(np.array(value)) for name, value in arrays.items()}
     generator = Generator(len(meta["style_names"]), width=meta["width"], version=meta["architecture_version"],
                           filter_taps=filter_taps_of(tensors), style_norms=has_style_norms(tensors))
     state = generator.state_dict()
@@ -122,8 +126,16 @@ def recalibrate_exported(path, seed=0):
     generator.load_state_dict(state)
     recalibrate_generator(generator, seed=seed)
     own = set(generator_meta(generator, meta["style_names"]))
-    extra = {k: v for k, v in meta.items() if k not in own and k != "equaliser"}  # fitted to the old statistics
+    extra = {k: v for k, v in meta.items() if k not in own}
     extra["batch_norm"] = "recalibrated (dropout off)"
-    export_generator(generator, path, meta["style_names"], fps=meta["fps"], normalisation=meta.get("normalisation"),
-                     extra=extra)
+    return exported_arrays(generator), generator_meta(generator, meta["style_names"], fps=meta["fps"],
+                                                      normalisation=meta.get("normalisation"), extra=extra)
+
+
+def recalibrate_exported(path, seed=0):
+    """Measure the batch-norm statistics of the exported generator at `path` afresh and
+    write it back, without an equaliser (fit one again: it was fitted to the network's old
+    dances)."""
+    arrays, meta = recalibrated(*_without_equaliser(*load_weights(path, KIND, SUPPORTED_VERSIONS)), seed=seed)
+    save_weights(path, arrays, meta)
     return path
