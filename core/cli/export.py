@@ -58,7 +58,9 @@ def run(args):
              ("seed", "batch_size", "windows_per_epoch", "stride") if k in config}}
     # which trials it never saw: evaluations and the equaliser's fit read this
     extra["training"]["split"] = config.get("split", SETTINGS_BEFORE_THEY_EXISTED["split"])
-    if config.get("tune_style"):  # only this style's embedding (and style norms) moved from the parent
+    if config.get("tune_style") and config.get("anchor_weight"):  # every weight moved: a whole network
+        extra["training"]["anchored_tune"] = {"style": config["tune_style"], "anchor_weight": config["anchor_weight"]}
+    elif config.get("tune_style"):  # only this style's embedding (and style norms) moved from the parent
         extra["training"]["tuned_style"] = config["tune_style"]
     if len(states) > 1:
         extra["averaged_epochs"] = epochs

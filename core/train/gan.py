@@ -71,6 +71,13 @@ real 0.17 / 0.14-0.18 / 0.20, ballet / pop / salsa), pop's hip width 3-5 x (0.23
 and pop's largest kinetic-FID gap is the right hip's horizontal energy (+2.2 to +3.8 held-out
 standard deviations, the pelvis pumping about the left hip). W x the kinetic term's rank matching on
 each clip's per-bone log coefficient of variation of length over the frames (BODY_BONES).
+
+The anchor term (`--anchor-weight W` with `--tune-style`, not in the paper): a tune trains only
+its style's rows, which on a parent whose shared weights suit the other styles left pop 4-7 x
+the floor (model card). An anchored tune trains every weight on the tuned style's clips and
+holds each other style's clips to the starting generator's from the same noise (W x mean L1),
+as "learning without forgetting" does. Batch norm stays frozen as in a tune, so what trains is
+what ships.
 """
 
 import contextlib
@@ -106,7 +113,7 @@ SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "ju
                                 "part_mix": 0.0, "part_mix_styles": None, "centre_limbs": False,
                                 "tune_learning_rate": TUNE_LEARNING_RATE, "orientation_weight": 0.0,
                                 "discriminator_only_until": 0, "rigidity_weight": 0.0,
-                                "learning_rate": GENERATOR_LEARNING_RATE}
+                                "learning_rate": GENERATOR_LEARNING_RATE, "anchor_weight": 0.0}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -219,6 +226,13 @@ def add_train_parser(sub):
                         "other weight of the generator stays as it is (batch norm on its running statistics, "
                         "dropout off, as at inference), so the other styles' dances do not change at all, while "
                         "the discriminator and the style judge go on learning every style")
+    p.add_argument("--anchor-weight", type=float, default=0.0,
+                   help="with --tune-style: train every weight of the generator, not only the style's rows "
+                        "(the shared ones at --learning-rate, e.g. 2e-4; batch norm and dropout still as at "
+                        "inference), and hold the other styles to the starting "
+                        "generator's dances: W x the mean L1 between each other-style clip and the starting "
+                        "generator's clip from the same noise; only the tuned style's clips get the adversarial, "
+                        "L1 and extra terms. The result is a whole network, not a tune to merge; 0 = off")
     p.add_argument("--style-norms", action="store_true",
                    help="give the generator a gain and a bias per style and channel after every batch norm "
                         "(conditional batch norm; identity at the start, so a checkpoint without them seeds one "
@@ -803,8 +817,14 @@ class GanTrainer:
         else:
             self.d_opt = torch.optim.SGD(self.D.parameters(), lr=2e-4)
         self.tuned_style = None
+        self.anchor = None  # --anchor-weight: the starting generator, frozen (start_anchor)
         if self.config["tune_style"] is not None:
-            self.tuned_style = self._tune_only_style_rows(self.config["tune_style"])
+            if self.config["anchor_weight"] > 0:
+                self.tuned_style = self._tune_whole_generator(self.config["tune_style"])
+            else:
+                self.tuned_style = self._tune_only_style_rows(self.config["tune_style"])
+        elif self.config["anchor_weight"] > 0:
+            raise DanceError("--anchor-weight holds the other styles while one is tuned: give --tune-style STYLE")
         self.G_train, self.D_train = self.G, self.D
         self.judge = None  # the style judge of --style-weight, trained by train_style_judge()
         self.judge_opt = None  # --judge-mode adversarial: the judge keeps learning during the run
@@ -885,10 +905,7 @@ class GanTrainer:
         zero gradients, so Adam's moments for them stay zero and they never move (an update is
         m / (sqrt(v) + eps) = 0)."""
         torch = self.torch
-        if name not in self.style_names:
-            raise DanceError(f"--tune-style {name}: the training data has no such style; it has "
-                             f"{', '.join(self.style_names)}")
-        index = self.style_names.index(name)
+        index = self._style_index(name)
         for p in self.G.parameters():
             p.requires_grad_(False)
         tuned = [(p, style_axis(n)) for n, p in self.G.named_parameters() if style_axis(n) is not None]
@@ -903,6 +920,44 @@ class GanTrainer:
                                       betas=(0.5, 0.999))
         return index
 
+    def _style_index(self, name):
+        if name not in self.style_names:
+            raise DanceError(f"--tune-style {name}: the training data has no such style; it has "
+                             f"{', '.join(self.style_names)}")
+        return self.style_names.index(name)
+
+    def _tune_whole_generator(self, name):
+        """--tune-style with --anchor-weight: every generator weight learns (the other styles are
+        held by the anchor term instead of by freezing), batch norm stays on its running statistics.
+        The per-style rows learn at --tune-learning-rate, the shared weights at --learning-rate:
+        Adam moves every weight by about its rate each step whatever the anchor's pull, so the
+        shared weights need a small one for the anchor to hold the other styles."""
+        index = self._style_index(name)
+        rows = [p for n, p in self.G.named_parameters() if style_axis(n) is not None]
+        shared = [p for n, p in self.G.named_parameters() if style_axis(n) is None]
+        self.g_opt = self.torch.optim.Adam([{"params": rows, "lr": self.config["tune_learning_rate"]},
+                                            {"params": shared, "lr": self.config["learning_rate"]}],
+                                           betas=(0.5, 0.999))
+        return index
+
+    def start_anchor(self, saved=None):
+        """The anchor term's reference: a frozen copy of the generator as it is now (the run's
+        start), or the `saved` state of the one a resumed run started from."""
+        import copy
+
+        self.anchor = copy.deepcopy(self.G).eval()
+        if saved is not None:
+            self.anchor.load_state_dict(saved)
+        for p in self.anchor.parameters():
+            p.requires_grad_(False)
+
+    def anchor_shortfall(self, fake, noise, step_styles):
+        """Mean L1 (summed over x, y) between generated clips and the starting generator's
+        clips from the same noise and styles."""
+        with self.torch.no_grad():
+            start = self.middle(self.anchor(noise, step_styles))
+        return (fake - start).abs().sum(dim=-1).mean()
+
     # -- state ---------------------------------------------------------------
     def state(self):
         return {
@@ -915,6 +970,7 @@ class GanTrainer:
             "style_names": self.style_names,
             **({"judge": self.judge.state_dict()} if self.judge is not None else {}),
             **({"judge_opt": self.judge_opt.state_dict()} if self.judge_opt is not None else {}),
+            **({"anchor": self.anchor.state_dict()} if self.anchor is not None else {}),
         }
 
     def load_state(self, state, generator_optimiser=True, new_run=False):
@@ -942,11 +998,16 @@ class GanTrainer:
                              f"give the checkpoint's settings (width {there.get('width', '?')}, style norms "
                              f"{'on' if there.get('style_norms') else 'off'})")
         if generator_optimiser:
+            # the saved state carries the saved run's rates: this run's count (a tune's rows keep
+            # --tune-learning-rate; every resumed tune ran at --learning-rate before 2026-12-23)
+            rates = [group["lr"] for group in self.g_opt.param_groups]
             self.g_opt.load_state_dict(state["g_opt"])
-            for group in self.g_opt.param_groups:  # the saved state carries the saved run's rate: this run's counts
-                group["lr"] = self.config["learning_rate"]
+            for group, rate in zip(self.g_opt.param_groups, rates):
+                group["lr"] = rate
         self.d_opt.load_state_dict(state["d_opt"])
         self.epoch = int(state["epoch"])
+        if self.config["anchor_weight"] > 0:  # a resumed run keeps the generator it started from
+            self.start_anchor(state.get("anchor") if not new_run else None)
         if self.config["style_weight"] > 0:
             from .style_judge import build_judge, freeze
 
@@ -998,6 +1059,8 @@ class GanTrainer:
         check_shapes(path, tensors, {name: merged[name].shape for name in tensors})
         merged.update(tensors)
         self.G.load_state_dict(merged)
+        if self.config["anchor_weight"] > 0:
+            self.start_anchor()
         self.epoch = int(meta.get("epochs", 0))
 
     def train_style_judge(self, log=None):
@@ -1066,17 +1129,28 @@ class GanTrainer:
             return losses
 
         self.g_opt.zero_grad(set_to_none=True)
-        adv = bce(self.D_train(fake, frame_styles), torch.ones(b, device=self.device))
-        l1 = self.reconstruction(fake, real, frame_styles[:, 0], matched)
-        g_loss = adv + self.config.get("l1_weight", L1_WEIGHT) * l1
-        losses = {"d": d_loss.item(), "g_adv": adv.item(), "l1": l1.item()}
+        losses = {"d": d_loss.item()}
         if self.judge_opt is not None:
             losses["judge"] = self.judge_step(real, fake, frame_styles[:, 0])
-        if self.judge is not None:
+        anchor = None
+        if self.anchor is not None:  # the other styles' clips answer to the anchor alone
+            tuned = frame_styles[:, 0] == self.tuned_style
+            if (~tuned).any():
+                anchor = self.anchor_shortfall(fake[~tuned], noise[~tuned], step_styles[~tuned])
+                losses["anchor"] = anchor.item()
+            fake, real, frame_styles = fake[tuned], real[tuned], frame_styles[tuned]
+            b = fake.shape[0]
+        g_loss = 0.0 if anchor is None else self.config["anchor_weight"] * anchor
+        if b:  # (an anchored step may draw no clip of the tuned style)
+            adv = bce(self.D_train(fake, frame_styles), torch.ones(b, device=self.device))
+            l1 = self.reconstruction(fake, real, frame_styles[:, 0], matched)
+            g_loss = g_loss + adv + self.config.get("l1_weight", L1_WEIGHT) * l1
+            losses.update(g_adv=adv.item(), l1=l1.item())
+        if self.judge is not None and b:
             style = torch.nn.functional.cross_entropy(self.judge(fake), frame_styles[:, 0])
             g_loss = g_loss + self.config["style_weight"] * style
             losses["style"] = style.item()
-        for name, weight, term in self.generator_terms:
+        for name, weight, term in self.generator_terms if b else ():
             value = term(fake, real, frame_styles[:, 0])
             g_loss = g_loss + weight * value
             losses[name] = value.item()
@@ -1313,6 +1387,9 @@ def run(args):
     for flag, rate in (("--learning-rate", args.learning_rate), ("--tune-learning-rate", args.tune_learning_rate)):
         if not rate > 0:
             raise DanceError(f"{flag} must be positive, got {rate}")
+    if args.anchor_weight < 0 or (args.anchor_weight > 0 and not args.tune_style):
+        raise DanceError(f"--anchor-weight holds the other styles while one is tuned: give it with --tune-style "
+                         f"STYLE and a positive weight (0 = off), got {args.anchor_weight}")
     if args.tune_style and not (args.init_from or args.resume):
         raise DanceError(f"--tune-style {args.tune_style} tunes a trained generator: give its checkpoint with "
                          "--init-from RUN/epochs/epN.pt (or an exported .npz)")
@@ -1344,6 +1421,7 @@ def run(args):
         "body_weight": args.body_weight, "part_mix": args.part_mix, "part_mix_styles": args.part_mix_styles,
         "centre_limbs": args.centre_limbs, "orientation_weight": args.orientation_weight,
         "discriminator_only_until": args.discriminator_only_until, "rigidity_weight": args.rigidity_weight,
+        "anchor_weight": args.anchor_weight,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

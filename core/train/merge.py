@@ -39,6 +39,9 @@ def style_axis(name):
 
 def _tuned_style(meta, path):
     style = meta.get("training", {}).get("tuned_style")
+    if meta.get("training", {}).get("anchored_tune"):
+        raise DanceError(f"{path} comes from an --anchor-weight run, which trains the whole generator: it is a "
+                         "network of its own, not a tune to merge (use it as it is)")
     if not style:
         raise DanceError(f"{path} is not a style tune (its metadata names no tuned style): give files that "
                          "`python -m core export` wrote from a `train gan --tune-style` run")

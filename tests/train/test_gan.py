@@ -739,6 +739,54 @@ def test_tuning_a_style_moves_its_dance_and_leaves_every_other_style_untouched()
     assert any(not torch.equal(a, b) for a, b in zip(parent.D.state_dict().values(), tuned.D.state_dict().values()))
 
 
+def _anchored_tune(parent, windows, styles, weight, epochs=2):
+    tuned = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, motion_weight=5.0, tune_style="b",
+                                                             anchor_weight=weight, learning_rate=5e-4))
+    tuned.load_state(parent.state(), generator_optimiser=False)
+    tuned.G.eval()  # as train_epoch runs a tune
+    first = tuned.step(*next(iter(tuned.epoch_batches(tuned.epoch))))
+    for _ in range(epochs):
+        tuned.train_epoch()
+    return tuned, first
+
+
+def test_an_anchored_tune_trains_the_whole_generator_and_holds_the_other_styles_to_where_they_started():
+    torch.set_num_threads(1)
+    windows, styles = tiny_data(2)
+    parent = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, motion_weight=5.0))
+    parent.train_epoch()
+    before = {s: _generated(parent, s) for s in range(3)}
+    held, first = _anchored_tune(parent, windows, styles, 100.0)
+    loose, _ = _anchored_tune(parent, windows, styles, 1e-4)
+    assert first["anchor"] == 0.0  # the starting generator is the anchor
+    drift = {name: {s: np.abs(_generated(t, s) - before[s]).mean() for s in range(3)}
+             for name, t in (("held", held), ("loose", loose))}
+    assert drift["held"][1] > 1e-4
+    for s in (0, 2):  # the anchor holds the styles that are not tuned
+        assert drift["held"][s] < 0.5 * drift["loose"][s]
+    # every weight may learn, batch-norm statistics stay as they were (as at inference)
+    shared = [k for k, v in held.G.state_dict().items() if not torch.equal(v, parent.G.state_dict()[k])]
+    assert any(not k.startswith("style_embedding") for k in shared)
+    assert not any(k.endswith(("running_mean", "running_var")) for k in shared)
+    # a resumed run keeps the generator it started from as its anchor, not the tuned one
+    resumed = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, motion_weight=5.0, tune_style="b",
+                                                               anchor_weight=100.0, learning_rate=5e-4))
+    resumed.load_state(held.state())
+    assert all(torch.equal(v, parent.G.state_dict()[k]) for k, v in resumed.anchor.state_dict().items())
+    assert [group["lr"] for group in resumed.g_opt.param_groups] == [2e-3, 5e-4]  # rows, shared
+    with pytest.raises(DanceError, match="--tune-style"):
+        GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, anchor_weight=1.0))
+
+
+def test_a_resumed_tune_goes_on_at_its_tune_learning_rate():
+    windows, styles = tiny_data()
+    config = dict(CONFIG, tune_style="b", tune_learning_rate=3e-3, learning_rate=2e-4)
+    first = GanTrainer(windows, styles, ["a", "b", "c"], config)
+    resumed = GanTrainer(windows, styles, ["a", "b", "c"], config)
+    resumed.load_state(first.state())
+    assert [group["lr"] for group in resumed.g_opt.param_groups] == [3e-3]
+
+
 def _one_epoch_checkpoint(tmp_path):
     """(windows, styles, saved state) of a run of the tiny data trained one epoch, as --init-from reads it."""
     torch.set_num_threads(1)
@@ -898,6 +946,18 @@ def test_train_gan_command_tunes_one_style_from_a_checkpoint_and_resumes(tmp_pat
     assert all(torch.equal(tuned["G"][k], seeded["G"][k]) for k in tuned["G"] if not k.endswith("tracked"))
     with open(tmp_path / "from_npz" / "init.json") as f:
         assert json.load(f)["meta_there"]["training"]["tuned_style"] == "salsa"
+    # an anchored tune trains the whole generator: its file says so, and is no tune to merge
+    r = train(tmp_path / "anchored", "--epochs", "2", "--anchor-weight", "10")
+    assert r.returncode != 0 and "--tune-style" in r.stderr and "Traceback" not in r.stderr
+    r = train(tmp_path / "anchored", "--epochs", "2", "--tune-style", "salsa", "--anchor-weight", "10",
+              "--learning-rate", "2e-4", "--init-from", str(tmp_path / "parent"))
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([sys.executable, "-m", "core", "export", str(tmp_path / "anchored"), "--out",
+                        str(tmp_path / "anchored.npz")], cwd=ROOT, env=env, capture_output=True, text=True,
+                       timeout=300, check=False)
+    assert r.returncode == 0, r.stderr
+    training = GeneratorRuntime.load(str(tmp_path / "anchored.npz")).meta["training"]
+    assert training["anchored_tune"] == {"style": "salsa", "anchor_weight": 10.0} and "tuned_style" not in training
 
 
 def test_tuning_a_style_with_style_norms_moves_only_its_own_rows():

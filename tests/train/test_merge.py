@@ -8,11 +8,12 @@ import torch
 from support import tiny_data
 
 from core.errors import DanceError
-from core.motion.runtime import GeneratorRuntime
+from core.motion.runtime import KIND, SUPPORTED_VERSIONS, GeneratorRuntime
 from core.train.average import recalibrate_generator
 from core.train.export import export_generator
 from core.train.gan import GanTrainer
 from core.train.merge import merge_style_tunes, recalibrate_exported
+from core.weights import load_weights, save_weights
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 STYLES = ["a", "b", "c"]
@@ -87,6 +88,12 @@ def test_merge_refuses_what_is_not_a_tune_of_the_parent(family, tmp_path):
         merge_style_tunes(family["parent"], [family["whole"]], out)
     with pytest.raises(DanceError, match="both tune 'a'"):
         merge_style_tunes(family["parent"], [family["a"], family["a"]], out)
+    # an anchored tune (train gan --anchor-weight) trained every weight: a network of its own
+    arrays, meta = load_weights(family["whole"], KIND, SUPPORTED_VERSIONS)
+    anchored = str(tmp_path / "anchored.npz")
+    save_weights(anchored, arrays, dict(meta, training={"anchored_tune": {"style": "a", "anchor_weight": 100.0}}))
+    with pytest.raises(DanceError, match="anchored.npz comes from an --anchor-weight run"):
+        merge_style_tunes(family["parent"], [anchored], out)
     # a tune of another parent: its shared weights are not this parent's
     with pytest.raises(DanceError, match="was not tuned from .*whole.npz"):
         merge_style_tunes(family["whole"], [family["a"]], out)
