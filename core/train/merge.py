@@ -38,8 +38,9 @@ def style_axis(name):
 
 
 def _tuned_style(meta, path):
-    style = meta.get("training", {}).get("tuned_style")
-    if meta.get("training", {}).get("anchored_tune"):
+    training = meta.get("training", {})
+    style = training.get("tuned_style")
+    if training.get("anchored_tune"):
         raise DanceError(f"{path} comes from an --anchor-weight run, which trains the whole generator: it is a "
                          "network of its own, not a tune to merge (use it as it is)")
     if not style:

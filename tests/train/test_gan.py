@@ -716,12 +716,17 @@ def _generated(trainer, style, seed=5, count=4):
         return trainer.G(noise, torch.full((count, 4), style, dtype=torch.long)).numpy()
 
 
-def test_tuning_a_style_moves_its_dance_and_leaves_every_other_style_untouched():
+def _parent_and_its_dances():
+    """(windows, styles, a parent trained one epoch on them, its dance per style) for the tune tests."""
     torch.set_num_threads(1)
     windows, styles = tiny_data(2)
     parent = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, motion_weight=5.0))
     parent.train_epoch()
-    before = {s: _generated(parent, s) for s in range(3)}
+    return windows, styles, parent, {s: _generated(parent, s) for s in range(3)}
+
+
+def test_tuning_a_style_moves_its_dance_and_leaves_every_other_style_untouched():
+    windows, styles, parent, before = _parent_and_its_dances()
     weights_before = {k: v.clone() for k, v in parent.G.state_dict().items()}
 
     tuned = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, motion_weight=5.0, tune_style="b"))
@@ -739,9 +744,12 @@ def test_tuning_a_style_moves_its_dance_and_leaves_every_other_style_untouched()
     assert any(not torch.equal(a, b) for a, b in zip(parent.D.state_dict().values(), tuned.D.state_dict().values()))
 
 
+def _anchored_config(weight):
+    return dict(CONFIG, motion_weight=5.0, tune_style="b", anchor_weight=weight, learning_rate=5e-4)
+
+
 def _anchored_tune(parent, windows, styles, weight, epochs=2):
-    tuned = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, motion_weight=5.0, tune_style="b",
-                                                             anchor_weight=weight, learning_rate=5e-4))
+    tuned = GanTrainer(windows, styles, ["a", "b", "c"], _anchored_config(weight))
     tuned.load_state(parent.state(), generator_optimiser=False)
     tuned.G.eval()  # as train_epoch runs a tune
     first = tuned.step(*next(iter(tuned.epoch_batches(tuned.epoch))))
@@ -751,11 +759,7 @@ def _anchored_tune(parent, windows, styles, weight, epochs=2):
 
 
 def test_an_anchored_tune_trains_the_whole_generator_and_holds_the_other_styles_to_where_they_started():
-    torch.set_num_threads(1)
-    windows, styles = tiny_data(2)
-    parent = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, motion_weight=5.0))
-    parent.train_epoch()
-    before = {s: _generated(parent, s) for s in range(3)}
+    windows, styles, parent, before = _parent_and_its_dances()
     held, first = _anchored_tune(parent, windows, styles, 100.0)
     loose, _ = _anchored_tune(parent, windows, styles, 1e-4)
     assert first["anchor"] == 0.0  # the starting generator is the anchor
@@ -769,8 +773,7 @@ def test_an_anchored_tune_trains_the_whole_generator_and_holds_the_other_styles_
     assert any(not k.startswith("style_embedding") for k in shared)
     assert not any(k.endswith(("running_mean", "running_var")) for k in shared)
     # a resumed run keeps the generator it started from as its anchor, not the tuned one
-    resumed = GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, motion_weight=5.0, tune_style="b",
-                                                               anchor_weight=100.0, learning_rate=5e-4))
+    resumed = GanTrainer(windows, styles, ["a", "b", "c"], _anchored_config(100.0))
     resumed.load_state(held.state())
     assert all(torch.equal(v, parent.G.state_dict()[k]) for k, v in resumed.anchor.state_dict().items())
     assert [group["lr"] for group in resumed.g_opt.param_groups] == [2e-3, 5e-4]  # rows, shared
