@@ -59,7 +59,8 @@ def run(args):
     # which trials it never saw: evaluations and the equaliser's fit read this
     extra["training"]["split"] = config.get("split", SETTINGS_BEFORE_THEY_EXISTED["split"])
     if config.get("tune_style") and config.get("anchor_weight"):  # every weight moved: a whole network
-        extra["training"]["anchored_tune"] = {"style": config["tune_style"], "anchor_weight": config["anchor_weight"]}
+        extra["training"]["anchored_tune"] = {"style": config["tune_style"], "anchor_weight": config["anchor_weight"],
+                                              **({"anchor_from": config["anchor_from"]} if config.get("anchor_from") else {})}
     elif config.get("tune_style"):  # only this style's embedding (and style norms) moved from the parent
         extra["training"]["tuned_style"] = config["tune_style"]
     if len(states) > 1:

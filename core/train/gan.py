@@ -113,7 +113,8 @@ SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "ju
                                 "part_mix": 0.0, "part_mix_styles": None, "centre_limbs": False,
                                 "tune_learning_rate": TUNE_LEARNING_RATE, "orientation_weight": 0.0,
                                 "discriminator_only_until": 0, "rigidity_weight": 0.0,
-                                "learning_rate": GENERATOR_LEARNING_RATE, "anchor_weight": 0.0}
+                                "learning_rate": GENERATOR_LEARNING_RATE, "anchor_weight": 0.0,
+                                "anchor_from": None}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -233,6 +234,11 @@ def add_train_parser(sub):
                         "generator's dances: W x the mean L1 between each other-style clip and the starting "
                         "generator's clip from the same noise; only the tuned style's clips get the adversarial, "
                         "L1 and extra terms. The result is a whole network, not a tune to merge; 0 = off")
+    p.add_argument("--anchor-from", default=None, metavar="PATH",
+                   help="with --anchor-weight and --init-from: hold the other styles to this generator's dances "
+                        "(a checkpoint RUN/epochs/epN.pt, a run folder or an exported .npz of the same network) instead of the "
+                        "starting generator's, e.g. the parent a chain of anchored runs began from, so that the "
+                        "other styles do not drift from run to run; a resumed run keeps its anchor")
     p.add_argument("--style-norms", action="store_true",
                    help="give the generator a gain and a bias per style and channel after every batch norm "
                         "(conditional batch norm; identity at the start, so a checkpoint without them seeds one "
@@ -1035,6 +1041,14 @@ class GanTrainer:
         record a shipped model keeps. The discriminator, its optimiser and any style judge
         start untrained (see --discriminator-only-until); the epoch count goes on from the
         file's. A file without style norms may seed a generator with them, as a checkpoint may."""
+        self.G.load_state_dict(self._exported_generator_state(tensors, meta, path))
+        if self.config["anchor_weight"] > 0:
+            self.start_anchor()
+        self.epoch = int(meta.get("epochs", 0))
+
+    def _exported_generator_state(self, tensors, meta, path):
+        """This run's generator state with an exported file's arrays in it, or one clear error
+        naming the setting that differs."""
         if list(meta.get("style_names", [])) != self.style_names:
             raise DanceError(f"{path} generates {', '.join(meta.get('style_names', []))}, this run trains "
                              f"{', '.join(self.style_names)}: give --styles to match the file")
@@ -1058,10 +1072,24 @@ class GanTrainer:
                              f"settings (output filter {meta.get('output_filter', {}).get('power_share', 'none')})")
         check_shapes(path, tensors, {name: merged[name].shape for name in tensors})
         merged.update(tensors)
-        self.G.load_state_dict(merged)
-        if self.config["anchor_weight"] > 0:
-            self.start_anchor()
-        self.epoch = int(meta.get("epochs", 0))
+        return merged
+
+    def anchor_to(self, path):
+        """--anchor-from: hold the other styles to the generator in `path` (a checkpoint or an
+        exported .npz of this run's network) instead of the starting one."""
+        if path.endswith(".npz"):
+            from .export import read_exported_generator
+
+            tensors, meta = read_exported_generator(path)
+            state = self._exported_generator_state(tensors, meta, path)
+        else:
+            state = load_checkpoint(path)["G"]
+            mine = self.G.state_dict()
+            if set(state) != set(mine) or any(state[k].shape != mine[k].shape for k in mine):
+                raise DanceError(f"{path} holds another generator than the one this run trains: give --anchor-from "
+                                 "a checkpoint or an exported file of this run's network (same width, architecture "
+                                 "and style norms)")
+        self.start_anchor(state)
 
     def train_style_judge(self, log=None):
         """Train the style judge on this run's training windows (seeded; once per run,
@@ -1390,6 +1418,12 @@ def run(args):
     if args.anchor_weight < 0 or (args.anchor_weight > 0 and not args.tune_style):
         raise DanceError(f"--anchor-weight holds the other styles while one is tuned: give it with --tune-style "
                          f"STYLE and a positive weight (0 = off), got {args.anchor_weight}")
+    if args.anchor_from and not (args.anchor_weight > 0 and (args.init_from or args.resume)):
+        raise DanceError("--anchor-from is the generator an anchored tune holds the other styles to: give it with "
+                         "--anchor-weight W and --init-from (a resumed run keeps the anchor it started with)")
+    if args.anchor_from and not os.path.exists(args.anchor_from):
+        raise DanceError(f"--anchor-from {args.anchor_from}: no such file (give a checkpoint, a run folder or an "
+                         "exported .npz)")
     if args.tune_style and not (args.init_from or args.resume):
         raise DanceError(f"--tune-style {args.tune_style} tunes a trained generator: give its checkpoint with "
                          "--init-from RUN/epochs/epN.pt (or an exported .npz)")
@@ -1422,6 +1456,7 @@ def run(args):
         "centre_limbs": args.centre_limbs, "orientation_weight": args.orientation_weight,
         "discriminator_only_until": args.discriminator_only_until, "rigidity_weight": args.rigidity_weight,
         "anchor_weight": args.anchor_weight,
+        "anchor_from": os.path.abspath(args.anchor_from) if args.anchor_from else None,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))
@@ -1449,6 +1484,8 @@ def run(args):
             state = load_checkpoint(args.init_from)
             trainer.load_state(state, generator_optimiser=args.tune_style is None, new_run=True)
             there = {"config_there": state.get("config", {})}
+        if args.anchor_from:
+            trainer.anchor_to(args.anchor_from)
         if rank == 0:
             with open(os.path.join(args.out, "init.json"), "w") as f:
                 json.dump({"init_from": os.path.abspath(args.init_from), "epoch": trainer.epoch, **there}, f, indent=2)

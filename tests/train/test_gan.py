@@ -781,6 +781,25 @@ def test_an_anchored_tune_trains_the_whole_generator_and_holds_the_other_styles_
         GanTrainer(windows, styles, ["a", "b", "c"], dict(CONFIG, anchor_weight=1.0))
 
 
+def test_an_anchored_tune_can_hold_the_other_styles_to_another_generator_than_its_start(tmp_path):
+    windows, styles, parent, before = _parent_and_its_dances()
+    started, _ = _anchored_tune(parent, windows, styles, 100.0, epochs=1)  # the chain's next link starts here
+    save_checkpoint(parent, str(tmp_path))
+    tuned = GanTrainer(windows, styles, ["a", "b", "c"], _anchored_config(100.0))
+    tuned.load_state(started.state(), generator_optimiser=False, new_run=True)
+    tuned.anchor_to(str(tmp_path / "checkpoint.pt"))
+    assert all(torch.equal(v, parent.G.state_dict()[k]) for k, v in tuned.anchor.state_dict().items())
+    tuned.G.eval()
+    first = tuned.step(*next(iter(tuned.epoch_batches(tuned.epoch))))
+    assert first["anchor"] > 0.0  # the start has drifted from the parent it is held to
+    resumed = GanTrainer(windows, styles, ["a", "b", "c"], _anchored_config(100.0))
+    resumed.load_state(tuned.state())
+    assert all(torch.equal(v, parent.G.state_dict()[k]) for k, v in resumed.anchor.state_dict().items())
+    other = GanTrainer(windows, styles, ["a", "b", "c"], dict(_anchored_config(100.0), width=0.5))
+    with pytest.raises(DanceError, match="checkpoint.pt holds another generator"):
+        other.anchor_to(str(tmp_path / "checkpoint.pt"))
+
+
 def test_a_resumed_tune_goes_on_at_its_tune_learning_rate():
     windows, styles = tiny_data()
     config = dict(CONFIG, tune_style="b", tune_learning_rate=3e-3, learning_rate=2e-4)
@@ -961,6 +980,16 @@ def test_train_gan_command_tunes_one_style_from_a_checkpoint_and_resumes(tmp_pat
     assert r.returncode == 0, r.stderr
     training = GeneratorRuntime.load(str(tmp_path / "anchored.npz")).meta["training"]
     assert training["anchored_tune"] == {"style": "salsa", "anchor_weight": 10.0} and "tuned_style" not in training
+    # the next run of a chain may hold the other styles to the generator the chain began from
+    anchored_to = ("--tune-style", "salsa", "--anchor-weight", "10", "--learning-rate", "2e-4",
+                   "--anchor-from", str(tmp_path / "parent"))
+    r = train(tmp_path / "anchored_to", "--epochs", "3", *anchored_to)
+    assert r.returncode != 0 and "--init-from" in r.stderr and "Traceback" not in r.stderr
+    r = train(tmp_path / "anchored_to", "--epochs", "3", *anchored_to, "--init-from", str(tmp_path / "anchored"))
+    assert r.returncode == 0, r.stderr
+    parent_g, chained = load_checkpoint(str(tmp_path / "parent"))["G"], load_checkpoint(str(tmp_path / "anchored_to"))
+    assert all(torch.equal(parent_g[k], v) for k, v in chained["anchor"].items())
+    assert chained["config"]["anchor_from"] == str(tmp_path / "parent")
 
 
 def test_tuning_a_style_with_style_norms_moves_only_its_own_rows():
