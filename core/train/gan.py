@@ -907,9 +907,8 @@ class GanTrainer:
 
     def _tune_only_style_rows(self, name):
         """--tune-style: the generator optimiser gets the style's embedding row alone, and with
-        --style-norms its gains and biases after every batch norm. The other styles' rows get
-        zero gradients, so Adam's moments for them stay zero and they never move (an update is
-        m / (sqrt(v) + eps) = 0)."""
+        --style-norms its gains and biases after every batch norm (the other styles' rows get
+        zero gradients)."""
         torch = self.torch
         index = self._style_index(name)
         for p in self.G.parameters():
@@ -917,11 +916,7 @@ class GanTrainer:
         tuned = [(p, style_axis(n)) for n, p in self.G.named_parameters() if style_axis(n) is not None]
         for p, axis in tuned:
             p.requires_grad_(True)
-            shape = [1] * p.dim()
-            shape[axis] = p.shape[axis]
-            keep = torch.zeros(shape, device=self.device)
-            keep.view(-1)[index] = 1.0
-            p.register_hook(lambda grad, keep=keep: grad * keep)
+            self._keep_only_style_gradient(p, axis, index)
         self.g_opt = torch.optim.Adam([p for p, _ in tuned], lr=self.config["tune_learning_rate"],
                                       betas=(0.5, 0.999))
         return index
@@ -933,18 +928,33 @@ class GanTrainer:
         return self.style_names.index(name)
 
     def _tune_whole_generator(self, name):
-        """--tune-style with --anchor-weight: every generator weight learns (the other styles are
-        held by the anchor term instead of by freezing), batch norm stays on its running statistics.
-        The per-style rows learn at --tune-learning-rate, the shared weights at --learning-rate:
-        Adam moves every weight by about its rate each step whatever the anchor's pull, so the
-        shared weights need a small one for the anchor to hold the other styles."""
+        """--tune-style with --anchor-weight: every shared generator weight learns (the other
+        styles are held by the anchor term instead of by freezing), batch norm stays on its
+        running statistics. The tuned style's rows learn at --tune-learning-rate, the shared
+        weights at --learning-rate: Adam moves every weight by about its rate each step whatever
+        the anchor's pull, so the shared weights need a small one for the anchor to hold the
+        other styles. The other styles' rows get zero gradients and stay as they are (only the
+        anchor pulls on them, and it pulls towards where they are): until 2026-12-24 they learned
+        at --tune-learning-rate too, and their steps, not the weight, set how far those styles
+        drifted (the anchor L1 sat at 0.025-0.030 for weights 100 to 1000)."""
         index = self._style_index(name)
-        rows = [p for n, p in self.G.named_parameters() if style_axis(n) is not None]
+        rows = [(p, style_axis(n)) for n, p in self.G.named_parameters() if style_axis(n) is not None]
+        for p, axis in rows:
+            self._keep_only_style_gradient(p, axis, index)
         shared = [p for n, p in self.G.named_parameters() if style_axis(n) is None]
-        self.g_opt = self.torch.optim.Adam([{"params": rows, "lr": self.config["tune_learning_rate"]},
+        self.g_opt = self.torch.optim.Adam([{"params": [p for p, _ in rows], "lr": self.config["tune_learning_rate"]},
                                             {"params": shared, "lr": self.config["learning_rate"]}],
                                            betas=(0.5, 0.999))
         return index
+
+    def _keep_only_style_gradient(self, p, axis, index):
+        """Zero the gradient of every style's entry of `p` but style `index`'s, so that Adam's
+        moments for them stay zero and they never move (an update is m / (sqrt(v) + eps) = 0)."""
+        shape = [1] * p.dim()
+        shape[axis] = p.shape[axis]
+        keep = self.torch.zeros(shape, device=self.device)
+        keep.view(-1)[index] = 1.0
+        p.register_hook(lambda grad, keep=keep: grad * keep)
 
     def start_anchor(self, saved=None):
         """The anchor term's reference: a frozen copy of the generator as it is now (the run's

@@ -772,6 +772,9 @@ def test_an_anchored_tune_trains_the_whole_generator_and_holds_the_other_styles_
     shared = [k for k, v in held.G.state_dict().items() if not torch.equal(v, parent.G.state_dict()[k])]
     assert any(not k.startswith("style_embedding") for k in shared)
     assert not any(k.endswith(("running_mean", "running_var")) for k in shared)
+    # the tuned style's rows learn; the other styles' rows stay as they were (only the anchor pulls on them)
+    rows = held.G.state_dict()["style_embedding.weight"] != parent.G.state_dict()["style_embedding.weight"]
+    assert rows[1].any() and not rows[0].any() and not rows[2].any()
     # a resumed run keeps the generator it started from as its anchor, not the tuned one
     resumed = GanTrainer(windows, styles, ["a", "b", "c"], _anchored_config(100.0))
     resumed.load_state(held.state())
