@@ -114,7 +114,7 @@ SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "ju
                                 "tune_learning_rate": TUNE_LEARNING_RATE, "orientation_weight": 0.0,
                                 "discriminator_only_until": 0, "rigidity_weight": 0.0,
                                 "learning_rate": GENERATOR_LEARNING_RATE, "anchor_weight": 0.0,
-                                "anchor_from": None}
+                                "anchor_from": None, "anchor_orientation_weight": 0.0}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -234,6 +234,11 @@ def add_train_parser(sub):
                         "generator's dances: W x the mean L1 between each other-style clip and the starting "
                         "generator's clip from the same noise; only the tuned style's clips get the adversarial, "
                         "L1 and extra terms. The result is a whole network, not a tune to merge; 0 = off")
+    p.add_argument("--anchor-orientation-weight", type=float, default=0.0,
+                   help="with --anchor-weight: also hold each other-style clip's limb-orientation histograms (the "
+                        "independent check's features) to the anchor generator's clip's: W x their mean L1. The L1 "
+                        "on the joints lets a few windows change what the check's linear classifier calls them; "
+                        "0 = off")
     p.add_argument("--anchor-from", default=None, metavar="PATH",
                    help="with --anchor-weight and --init-from: hold the other styles to this generator's dances "
                         "(a checkpoint RUN/epochs/epN.pt, a run folder or an exported .npz of the same network) instead of the "
@@ -968,11 +973,18 @@ class GanTrainer:
             p.requires_grad_(False)
 
     def anchor_shortfall(self, fake, noise, step_styles):
-        """Mean L1 (summed over x, y) between generated clips and the starting generator's
-        clips from the same noise and styles."""
-        with self.torch.no_grad():
+        """The anchor terms: the mean L1 (summed over x, y) between generated clips and the
+        anchor generator's clips from the same noise and styles, and the mean L1 between their
+        limb-orientation histograms (None with --anchor-orientation-weight 0)."""
+        torch = self.torch
+        with torch.no_grad():
             start = self.middle(self.anchor(noise, step_styles))
-        return (fake - start).abs().sum(dim=-1).mean()
+        joints = (fake - start).abs().sum(dim=-1).mean()
+        if self.config["anchor_orientation_weight"] <= 0:
+            return joints, None
+        with torch.no_grad():
+            start_histograms = orientation_histograms(torch, start)
+        return joints, (orientation_histograms(torch, fake) - start_histograms).abs().sum(dim=1).mean()
 
     # -- state ---------------------------------------------------------------
     def state(self):
@@ -1174,11 +1186,15 @@ class GanTrainer:
         if self.anchor is not None:  # the other styles' clips answer to the anchor alone
             tuned = frame_styles[:, 0] == self.tuned_style
             if (~tuned).any():
-                anchor = self.anchor_shortfall(fake[~tuned], noise[~tuned], step_styles[~tuned])
+                anchor, orientation = self.anchor_shortfall(fake[~tuned], noise[~tuned], step_styles[~tuned])
                 losses["anchor"] = anchor.item()
+                anchor = self.config["anchor_weight"] * anchor
+                if orientation is not None:
+                    losses["anchor_orientation"] = orientation.item()
+                    anchor = anchor + self.config["anchor_orientation_weight"] * orientation
             fake, real, frame_styles = fake[tuned], real[tuned], frame_styles[tuned]
             b = fake.shape[0]
-        g_loss = 0.0 if anchor is None else self.config["anchor_weight"] * anchor
+        g_loss = 0.0 if anchor is None else anchor
         if b:  # (an anchored step may draw no clip of the tuned style)
             adv = bce(self.D_train(fake, frame_styles), torch.ones(b, device=self.device))
             l1 = self.reconstruction(fake, real, frame_styles[:, 0], matched)
@@ -1428,6 +1444,9 @@ def run(args):
     if args.anchor_weight < 0 or (args.anchor_weight > 0 and not args.tune_style):
         raise DanceError(f"--anchor-weight holds the other styles while one is tuned: give it with --tune-style "
                          f"STYLE and a positive weight (0 = off), got {args.anchor_weight}")
+    if args.anchor_orientation_weight < 0 or (args.anchor_orientation_weight > 0 and not args.anchor_weight > 0):
+        raise DanceError(f"--anchor-orientation-weight adds to the anchor of an anchored tune: give it with "
+                         f"--anchor-weight W and a positive weight (0 = off), got {args.anchor_orientation_weight}")
     if args.anchor_from and not (args.anchor_weight > 0 and (args.init_from or args.resume)):
         raise DanceError("--anchor-from is the generator an anchored tune holds the other styles to: give it with "
                          "--anchor-weight W and --init-from (a resumed run keeps the anchor it started with)")
@@ -1467,6 +1486,7 @@ def run(args):
         "discriminator_only_until": args.discriminator_only_until, "rigidity_weight": args.rigidity_weight,
         "anchor_weight": args.anchor_weight,
         "anchor_from": os.path.abspath(args.anchor_from) if args.anchor_from else None,
+        "anchor_orientation_weight": args.anchor_orientation_weight,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

@@ -11,6 +11,7 @@ from support import paper_layout_dataset, tiny_data
 
 from core.errors import DanceError
 from core.train.gan import (
+    ORIENTATION_BONES,
     GanTrainer,
     balanced_indices,
     band_shares,
@@ -803,6 +804,21 @@ def test_an_anchored_tune_can_hold_the_other_styles_to_another_generator_than_it
         other.anchor_to(str(tmp_path / "checkpoint.pt"))
 
 
+def test_the_anchor_can_also_hold_the_other_styles_limb_orientations():
+    windows, styles, parent, before = _parent_and_its_dances()
+    tuned = GanTrainer(windows, styles, ["a", "b", "c"], dict(_anchored_config(100.0), anchor_orientation_weight=50.0))
+    tuned.load_state(parent.state(), generator_optimiser=False)
+    tuned.G.eval()
+    batch = next(iter(tuned.epoch_batches(tuned.epoch)))
+    assert tuned.step(*batch)["anchor_orientation"] == 0.0  # the start is the anchor
+    tuned.train_epoch()
+    drifted = tuned.step(*batch)["anchor_orientation"]
+    assert 0.0 < drifted < 2.0 * len(ORIENTATION_BONES[0])  # each bone's histogram sums to 1
+    plain = GanTrainer(windows, styles, ["a", "b", "c"], _anchored_config(100.0))
+    plain.load_state(parent.state(), generator_optimiser=False)
+    assert "anchor_orientation" not in plain.step(*batch)
+
+
 def test_a_resumed_tune_goes_on_at_its_tune_learning_rate():
     windows, styles = tiny_data()
     config = dict(CONFIG, tune_style="b", tune_learning_rate=3e-3, learning_rate=2e-4)
@@ -993,6 +1009,9 @@ def test_train_gan_command_tunes_one_style_from_a_checkpoint_and_resumes(tmp_pat
     parent_g, chained = load_checkpoint(str(tmp_path / "parent"))["G"], load_checkpoint(str(tmp_path / "anchored_to"))
     assert all(torch.equal(parent_g[k], v) for k, v in chained["anchor"].items())
     assert chained["config"]["anchor_from"] == str(tmp_path / "parent")
+    r = train(tmp_path / "orientation", "--epochs", "2", "--tune-style", "salsa", "--anchor-orientation-weight", "5",
+              "--init-from", str(tmp_path / "parent"))
+    assert r.returncode != 0 and "--anchor-weight" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_tuning_a_style_with_style_norms_moves_only_its_own_rows():
