@@ -977,13 +977,13 @@ class GanTrainer:
         anchor generator's clips from the same noise and styles, and the mean L1 between their
         limb-orientation histograms (None with --anchor-orientation-weight 0)."""
         torch = self.torch
+        held = self.config["anchor_orientation_weight"] > 0
         with torch.no_grad():
             start = self.middle(self.anchor(noise, step_styles))
+            start_histograms = orientation_histograms(torch, start) if held else None
         joints = (fake - start).abs().sum(dim=-1).mean()
-        if self.config["anchor_orientation_weight"] <= 0:
+        if not held:
             return joints, None
-        with torch.no_grad():
-            start_histograms = orientation_histograms(torch, start)
         return joints, (orientation_histograms(torch, fake) - start_histograms).abs().sum(dim=1).mean()
 
     # -- state ---------------------------------------------------------------
@@ -1106,12 +1106,12 @@ class GanTrainer:
             state = self._exported_generator_state(tensors, meta, path)
         else:
             state = load_checkpoint(path)["G"]
-            mine = self.G.state_dict()
-            if set(state) != set(mine) or any(state[k].shape != mine[k].shape for k in mine):
-                raise DanceError(f"{path} holds another generator than the one this run trains: give --anchor-from "
-                                 "a checkpoint or an exported file of this run's network (same width, architecture "
-                                 "and style norms)")
-        self.start_anchor(state)
+        try:
+            self.start_anchor(state)  # a strict load: another network's names or shapes raise
+        except RuntimeError:
+            raise DanceError(f"{path} holds another generator than the one this run trains: give --anchor-from "
+                             "a checkpoint or an exported file of this run's network (same width, architecture "
+                             "and style norms)") from None
 
     def train_style_judge(self, log=None):
         """Train the style judge on this run's training windows (seeded; once per run,
@@ -1182,19 +1182,18 @@ class GanTrainer:
         losses = {"d": d_loss.item()}
         if self.judge_opt is not None:
             losses["judge"] = self.judge_step(real, fake, frame_styles[:, 0])
-        anchor = None
+        g_loss = 0.0
         if self.anchor is not None:  # the other styles' clips answer to the anchor alone
             tuned = frame_styles[:, 0] == self.tuned_style
             if (~tuned).any():
-                anchor, orientation = self.anchor_shortfall(fake[~tuned], noise[~tuned], step_styles[~tuned])
-                losses["anchor"] = anchor.item()
-                anchor = self.config["anchor_weight"] * anchor
+                joints, orientation = self.anchor_shortfall(fake[~tuned], noise[~tuned], step_styles[~tuned])
+                losses["anchor"] = joints.item()
+                g_loss = self.config["anchor_weight"] * joints
                 if orientation is not None:
                     losses["anchor_orientation"] = orientation.item()
-                    anchor = anchor + self.config["anchor_orientation_weight"] * orientation
+                    g_loss = g_loss + self.config["anchor_orientation_weight"] * orientation
             fake, real, frame_styles = fake[tuned], real[tuned], frame_styles[tuned]
             b = fake.shape[0]
-        g_loss = 0.0 if anchor is None else anchor
         if b:  # (an anchored step may draw no clip of the tuned style)
             adv = bce(self.D_train(fake, frame_styles), torch.ones(b, device=self.device))
             l1 = self.reconstruction(fake, real, frame_styles[:, 0], matched)
