@@ -677,6 +677,8 @@ def lift(poses, target_lengths, fps, options=None, data_lengths=None):
         if options.travel_depth:
             joints = travel_in_depth(joints, contacts, fps, options.depth_leak_s)
         joints = lock_feet(joints, contacts, target_lengths, options)
+        if options.fold_knees:  # the IK bends a near-straight knee from its old side, a hair behind at times
+            joints = fold_knees_forward(joints)
     return Lifted(joints=joints, contacts=contacts, signs=signs)
 
 

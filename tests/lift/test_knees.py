@@ -40,7 +40,7 @@ def test_the_shipped_dances_lifted_never_bend_a_knee_backwards():
     from core.music.timeline import single_style
     from core.paths import DEFAULT_GENERATOR
 
-    dance = generate_dance(GeneratorRuntime.load(DEFAULT_GENERATOR), 20.0, 0, single_style(20.0, "pop"), fps=24.0)
+    dance = generate_dance(GeneratorRuntime.load(DEFAULT_GENERATOR), 20.0, 0, single_style(20.0, "salsa"), fps=24.0)
     lengths = bone_lengths(DEFAULT_REST_JOINTS)
     plain = lift(dance.poses, lengths, 24.0, LiftOptions(fold_knees=False))
     folded = lift(dance.poses, lengths, 24.0)
