@@ -69,9 +69,9 @@ def test_a_kept_epoch_is_exported_equalised_and_checked_and_a_rerun_keeps_it(tmp
     assert r.returncode == 0, r.stderr
     table = (tmp_path / "s" / "screens.md").read_text().splitlines()
     rows = [line.split(" | ") for line in table[2:]]
-    assert [row[1] for row in rows] == ["ballet", "pop", "salsa"] and all(row[0] == "| 63" for row in rows)
+    assert [row[1] for row in rows] == ["ballet", "pop", "salsa"] and all(row[0] == f"| {trainer.epoch}" for row in rows)
     assert all(float(row[2]) > 0 for row in rows) and r.stdout.splitlines() == table[2:]
-    assert (tmp_path / "s" / "ep63.npz").is_file() and not (tmp_path / "s" / "ep63.raw.npz").exists()
+    assert (tmp_path / "s" / f"ep{trainer.epoch}.npz").is_file() and not (tmp_path / "s" / f"ep{trainer.epoch}.raw.npz").exists()
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False, env=env)
     assert again.returncode == 0 and again.stdout == ""
     assert (tmp_path / "s" / "screens.md").read_text().splitlines() == table
