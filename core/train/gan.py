@@ -72,13 +72,6 @@ and pop's largest kinetic-FID gap is the right hip's horizontal energy (+2.2 to 
 standard deviations, the pelvis pumping about the left hip). W x the kinetic term's rank matching on
 each clip's per-bone log coefficient of variation of length over the frames (BODY_BONES).
 
-The heel term (`--heel-weight W`, not in the paper): no other term holds a foot's heel
-against its toe, and the generators after 2026-12-16 came to dance on raised heels (2D heel
-over big toe 0.05-0.07 torso lengths at the median against real 0.005-0.022), so lifted
-dances stood on the balls of their feet. W x the kinetic term's rank matching on each clip's
-10th, 50th and 90th percentiles over its frames of the heel's height above the big toe, both
-feet pooled (a ballet releve keeps its raised heels: they are in the real quantiles).
-
 The anchor term (`--anchor-weight W` with `--tune-style`, not in the paper): a tune trains only
 its style's rows, which on a parent whose shared weights suit the other styles left pop 4-7 x
 the floor (model card). An anchored tune trains every weight on the tuned style's clips and
@@ -121,7 +114,7 @@ SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "ju
                                 "tune_learning_rate": TUNE_LEARNING_RATE, "orientation_weight": 0.0,
                                 "discriminator_only_until": 0, "rigidity_weight": 0.0,
                                 "learning_rate": GENERATOR_LEARNING_RATE, "anchor_weight": 0.0,
-                                "anchor_from": None, "anchor_orientation_weight": 0.0, "heel_weight": 0.0}
+                                "anchor_from": None, "anchor_orientation_weight": 0.0}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -214,10 +207,6 @@ def add_train_parser(sub):
                    help="weight of an extra generator loss: the kinetic term's rank matching on how much each bone's "
                         "2D length varies within a clip (log coefficient of variation over the frames, the hip and "
                         "shoulder widths included), against the style's real quantiles; 0 = off")
-    p.add_argument("--heel-weight", type=float, default=0.0,
-                   help="weight of an extra generator loss: the kinetic term's rank matching on each clip's "
-                        "percentiles (10th, 50th, 90th over its frames, both feet pooled) of the heel's height above "
-                        "the big toe, against the style's real quantiles, so feet are as flat as real ones; 0 = off")
     p.add_argument("--novelty-quantile", type=float, default=0.5,
                    help="the novelty term's margin per style: this quantile of the training windows' distances "
                         "to the nearest window of another trial (how far one real performance is from the rest)")
@@ -520,8 +509,7 @@ BODY_BONES = BONES + ((12, 9), (5, 2))
 
 
 def _log_gap(ordered, target):
-    """The rank matching's gap for features whose differences count as they are (logs, heights in
-    torso lengths): their absolute difference."""
+    """The rank matching's gap for features that are logs already: their absolute difference."""
     return (ordered - target).abs()
 
 
@@ -607,31 +595,6 @@ FEET = ((JOINT_INDEX["LHeel"], JOINT_INDEX["LBigToe"]), (JOINT_INDEX["RHeel"], J
 CONTACT_HEIGHT = 0.05  # torso lengths above the clip's ground line: the check's contact (core/metrics/feet.py)
 CONTACT_SOFTNESS = 0.01  # torso lengths: the contact weight goes from 0.27 to 0.73 over +-0.01 of it
 SKATE_SPEED_30FPS = 0.02  # torso lengths a frame at 30 fps: the check's skating speed
-
-
-HEEL_LEVELS = (0.1, 0.5, 0.9)  # the heel term's percentiles over a clip's frames
-
-
-def heel_statistics(torch, clips):
-    """(B, T, 25, 2) body-unit clips -> (B, len(HEEL_LEVELS)): the HEEL_LEVELS quantiles over
-    the clip's frames, both feet pooled, of the heel's height above the big toe (y up, torso
-    lengths): a flat foot reads about 0, a raised heel more."""
-    heights = torch.cat([clips[:, :, heel, 1] - clips[:, :, toe, 1] for heel, toe in FEET], dim=1)  # (B, 2T)
-    levels = torch.tensor(HEEL_LEVELS, dtype=heights.dtype, device=heights.device)
-    return torch.quantile(heights, levels, dim=1).T
-
-
-def style_heel_quantiles(torch, windows, styles, num_styles, chunk=1024):
-    """(num_styles, SPREAD_QUANTILES, len(HEEL_LEVELS)): per style, quantiles 0..1 of the real
-    clips' heel_statistics; a style without windows gets flat feet (0)."""
-    features = _per_clip(torch, windows, lambda clips: heel_statistics(torch, clips.double()), chunk)
-    return _style_quantiles(torch, features, styles, num_styles, fill=0.0)
-
-
-def heel_mismatch(torch, fake, styles, quantiles):
-    """The heel term (--heel-weight): the kinetic term's rank matching on heel_statistics,
-    absolute differences in torso lengths."""
-    return _rank_mismatch(torch, heel_statistics(torch, fake), styles, quantiles, _log_gap)
 
 
 CONTACT_FLOOR = 0.5  # the contact term's floor: a style's share of contact frames, over the real share
@@ -895,7 +858,6 @@ class GanTrainer:
             self.novelty_reference = ([b if b is None else b.to(self.device) for b in banks], margins)
         self.rigidity_reference = self._style_reference("rigidity_weight", style_rigidity_quantiles)
         self.orientation_reference = self._style_reference("orientation_weight", style_orientation_quantiles)
-        self.heel_reference = self._style_reference("heel_weight", style_heel_quantiles)
         self.part_mixer = None
         if self.config["part_mix"] > 0:
             if groups is None:
@@ -945,7 +907,6 @@ class GanTrainer:
              lambda fake, real, styles: orientation_mismatch(torch, fake, styles, self.orientation_reference)),
             ("rigidity", "rigidity_weight",
              lambda fake, real, styles: rigidity_mismatch(torch, fake, styles, self.rigidity_reference)),
-            ("heel", "heel_weight", lambda fake, real, styles: heel_mismatch(torch, fake, styles, self.heel_reference)),
         )
         return [(name, self.config[key], term) for name, key, term in terms if self.config[key] > 0]
 
@@ -1456,7 +1417,7 @@ def run(args):
                            ("--spread-weight", args.spread_weight), ("--kinetic-weight", args.kinetic_weight),
                            ("--contact-weight", args.contact_weight), ("--novelty-weight", args.novelty_weight),
                            ("--body-weight", args.body_weight), ("--orientation-weight", args.orientation_weight),
-                           ("--rigidity-weight", args.rigidity_weight), ("--heel-weight", args.heel_weight)):
+                           ("--rigidity-weight", args.rigidity_weight)):
         if weight < 0:
             raise DanceError(f"{option} must be 0 (off) or positive, got {weight}")
     if args.judge_mode != "frozen" and args.style_weight <= 0:
@@ -1524,7 +1485,7 @@ def run(args):
         "discriminator_only_until": args.discriminator_only_until, "rigidity_weight": args.rigidity_weight,
         "anchor_weight": args.anchor_weight,
         "anchor_from": os.path.abspath(args.anchor_from) if args.anchor_from else None,
-        "anchor_orientation_weight": args.anchor_orientation_weight, "heel_weight": args.heel_weight,
+        "anchor_orientation_weight": args.anchor_orientation_weight,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

@@ -19,7 +19,6 @@ from core.train.gan import (
     bone_statistics,
     contact_mismatch,
     foot_slide,
-    heel_mismatch,
     jerk_mismatch,
     jerk_power,
     kinetic_mismatch,
@@ -40,7 +39,6 @@ from core.train.gan import (
     style_speed_quantiles,
     style_bone_quantiles,
     style_contact_shares,
-    style_heel_quantiles,
     style_kinetic_quantiles,
     style_spectra,
     velocity_band_power,
@@ -607,48 +605,6 @@ def test_training_with_the_rigidity_term_reports_it_and_stays_finite():
     assert losses["rigidity"] >= 0.0 and torch.isfinite(moved).all()
 
 
-def heels_up(raised, count=8, frames=16, seed=0):
-    """arms_at figures whose heels (joints 21 and 24) sit `raised` torso lengths above their big
-    toes (22 and 19), give or take 0.01."""
-    clips = arms_at(-90.0, count, frames, seed)
-    rng = np.random.default_rng(seed)
-    for heel, toe in ((21, 19), (24, 22)):
-        clips[:, :, heel] = clips[:, :, toe] + [0.0, 1.0] * (raised + rng.normal(0, 0.01, (count, frames, 1)))
-    return clips.astype(np.float32)
-
-
-def test_heel_term_tells_raised_heels_and_a_step_lowers_them():
-    real = heels_up(0.01)  # real salsa's heels: 0.005-0.022 above the toes at the median
-    quantiles = style_heel_quantiles(torch, real, np.zeros(len(real), int), 1)
-    labels = torch.zeros(len(real), dtype=torch.long)
-    same = heel_mismatch(torch, torch.from_numpy(heels_up(0.01, seed=1)), labels, quantiles).item()
-    raised = torch.from_numpy(heels_up(0.07, seed=1)).requires_grad_(True)  # the raised heels of the 2026-12-24 file
-    term = heel_mismatch(torch, raised, labels, quantiles)
-    assert term.item() > 0.05 and same < 0.01
-    term.backward()
-    heels = [21, 24]
-    assert torch.isfinite(raised.grad).all() and (raised.grad[:, :, heels, 1] > 0).any()
-    stepped = raised.detach().clone()
-    stepped[:, :, heels, 1] -= 0.03
-    assert heel_mismatch(torch, stepped, labels, quantiles).item() < 0.5 * term.item()
-
-
-def test_heel_term_keeps_the_raised_heels_real_dancers_have():
-    real = np.concatenate([heels_up(0.0), heels_up(0.3, seed=2)])  # half flat, half on releve
-    quantiles = style_heel_quantiles(torch, real, np.zeros(len(real), int), 1)
-    labels = torch.zeros(len(real), dtype=torch.long)
-    alike = np.concatenate([heels_up(0.0, seed=3), heels_up(0.3, seed=4)])
-    all_flat = heels_up(0.0, count=16, seed=3)
-    assert (heel_mismatch(torch, torch.from_numpy(alike), labels, quantiles).item()
-            < 0.2 * heel_mismatch(torch, torch.from_numpy(all_flat), labels, quantiles).item())
-
-
-def test_training_with_the_heel_term_reports_it_and_stays_finite():
-    losses_plain, losses, _, moved = trained_with_and_without({"heel_weight": 100.0}, epochs=1)
-    assert "heel" in losses and "heel" not in losses_plain
-    assert losses["heel"] >= 0.0 and torch.isfinite(moved).all()
-
-
 def test_output_filter_is_the_generators_last_layer_and_removes_its_shake():
     losses_plain, _, plain, filtered = trained_with_and_without({"output_filter_share": 0.99}, epochs=1)
     assert high_band_share(filtered) < 0.2 * high_band_share(plain)
@@ -692,7 +648,7 @@ def test_default_training_has_no_filter_and_no_motion_term():
 
 @pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight", "--motion-weight", "--spread-weight",
                                     "--kinetic-weight", "--contact-weight", "--novelty-weight",
-                                    "--body-weight", "--orientation-weight", "--rigidity-weight", "--heel-weight", "--part-mix",
+                                    "--body-weight", "--orientation-weight", "--rigidity-weight", "--part-mix",
                                     "--discriminator-only-until", "--learning-rate", "--tune-learning-rate"])
 def test_negative_loss_weight_is_one_clear_line(tmp_path, option):
     cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
