@@ -126,8 +126,10 @@ def evaluate_mocap(args, options):
             row = {"trial": mocap.trials[i], "style": mocap.styles[i], "view": view_name, "frames": len(truth),
                    "planted": int(planted.sum()), "truth": truth_measures(truth, mocap.fps, planted)}
             example = {"trial": mocap.trials[i], "truth": truth}
+            # a level orthographic view is no camera looking down: nothing to take out
+            view_options = {**options, "camera": "level"} if EVAL_VIEWS[view_name][0] == "orthographic" else options
             for method in methods:
-                lifted, took = lift_with(method, poses, lengths, mocap.fps, options, args.weights)
+                lifted, took = lift_with(method, poses, lengths, mocap.fps, view_options, args.weights)
                 seconds[method] += took
                 row[method] = measure(lifted.joints, truth, mocap.fps, planted)
                 example[method] = lifted.joints

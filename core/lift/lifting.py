@@ -32,6 +32,7 @@ from ..skeleton import EDGES, MID_HIP, MIRROR, NUM_JOINTS
 from ..skeleton import JOINT_INDEX as J
 from .knees import fold_knees_forward
 from .learned import load_lifter
+from .perspective import camera_named, untilt
 from .twist import KNEE_DEG, LIMIT_DEG, limit_pelvis_twist
 from .twist import SMOOTHING_S as TWIST_SMOOTHING_S
 
@@ -143,6 +144,9 @@ class LiftOptions:
     twist_knee: float = KNEE_DEG
     twist_smoothing: float = TWIST_SMOOTHING_S  # seconds (Gaussian sigma) on the limited twist
     fold_knees: bool = True  # a knee bent backwards is mirrored forwards about its hip-ankle line (core.lift.knees)
+    # the camera the 2D was seen by (core.lift.perspective): "generator", the GAN rig's mean
+    # camera, looking down at the feet, as generated dances are; "level": as the 2D shows
+    camera: str = "generator"
 
 
 @dataclass
@@ -660,14 +664,19 @@ def lift(poses, target_lengths, fps, options=None, data_lengths=None):
         if data_lengths is not None:
             data_lengths = np.asarray(data_lengths, dtype=np.float64)
         u, signs, torso_per_unit = heuristic_directions(poses, fps, options, data_lengths)
-    if options.twist_limit is not None:
-        u, _ = limit_pelvis_twist(u, HIP_BONES, SHOULDER_BONES, options.twist_knee, options.twist_limit,
-                                  options.twist_smoothing * fps)
     torso_t = target_lengths[_bone("Neck", "MidHip")]
     scale = torso_t * torso_per_unit  # target units per body unit
     root = np.zeros((len(poses), 3))
     root[:, 0] = poses[:, MID_HIP, 0] * scale
     root[:, 2] = poses[:, MID_HIP, 1] * scale
+    camera = camera_named(options.camera)
+    if camera is not None:
+        standing = place_on_floor(build_joints(u, target_lengths, root), fps, torso_t, options)
+        heights = 0.5 * (standing[:, FROM, 2] + standing[:, TO, 2]) / torso_t
+        u = untilt(u, heights, camera)
+    if options.twist_limit is not None:
+        u, _ = limit_pelvis_twist(u, HIP_BONES, SHOULDER_BONES, options.twist_knee, options.twist_limit,
+                                  options.twist_smoothing * fps)
     joints = build_joints(u, target_lengths, root)
     if options.fold_knees:
         joints = fold_knees_forward(joints)

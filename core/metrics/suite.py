@@ -51,11 +51,15 @@ def motion_statistics(windows, fps, joints3d=None):
     return out
 
 
-def lift_windows(windows, fps, target_lengths=None):
-    from ..lift.lifting import DEFAULT_REST_JOINTS, bone_lengths, lift
+def lift_windows(windows, fps, target_lengths=None, camera="generator"):
+    """Lift (M, T, 25, 2) windows; `camera` names the view they were seen by
+    (core.lift.perspective): "generator" for generated dances, "level" for the real
+    windows, which core.metrics.real_data sees with a level orthographic camera."""
+    from ..lift.lifting import DEFAULT_REST_JOINTS, LiftOptions, bone_lengths, lift
 
     lengths = bone_lengths(DEFAULT_REST_JOINTS) if target_lengths is None else target_lengths
-    return np.stack([lift(w, lengths if np.ndim(lengths) == 1 else lengths[i], fps).joints
+    options = LiftOptions(camera=camera)
+    return np.stack([lift(w, lengths if np.ndim(lengths) == 1 else lengths[i], fps, options).joints
                      for i, w in enumerate(windows)])
 
 
@@ -65,7 +69,7 @@ def lifting_error(windows2d, joints3d, styles, style_names, fps):
     from ..lift.lifting import bone_lengths
 
     lengths = np.median(bone_lengths(joints3d), axis=1)  # (M, 24) per window
-    lifted = lift_windows(windows2d, fps, lengths)
+    lifted = lift_windows(windows2d, fps, lengths, camera="level")
     per = [(mpjpe(p, t), pa_mpjpe(p, t), depth_flip_rate(p, t)) for p, t in zip(lifted, joints3d)]
     per = np.array(per)
 
@@ -209,7 +213,7 @@ def evaluate(real, dances, music_dir=None, repeats=5, epochs=12, seed=0, shrinka
             "groups": len(groups)}
 
     progress("motion statistics and lifting ...")
-    real_lifted = lift_windows(real["windows"], fps)
+    real_lifted = lift_windows(real["windows"], fps, camera="level")
     gen_lifted = lift_windows(gen["windows"], fps)
     results["motion"] = {"real": motion_statistics(real["windows"], fps, real_lifted),
                          "generated": motion_statistics(gen["windows"], fps, gen_lifted)}
