@@ -150,3 +150,23 @@ def test_held_out_trials_are_those_of_the_split_the_generator_was_trained_on(tmp
     assert split_rule_of(Namespace(split="auto", weights=str(older))) == "random"  # before the rule was recorded
     assert split_rule_of(Namespace(split="random", weights=str(matched))) == "random"  # asked for
     assert split_rule_of(Namespace(split="auto", weights=None)) == "matched"  # --generated: the trainer's default
+
+
+def test_lifting_error_compares_in_the_frontal_cameras_frame():
+    """The real windows are seen from each dancer's front (real_data.frontal_windows), so the
+    lifted joints are compared with the truth turned the same way: a dancer facing 70 degrees
+    off the world's axes scores as the same dancer facing the camera does."""
+    from core.data.body25 import facing_front, front_view
+    from core.metrics.real_data import frontal_windows
+    from core.metrics.suite import lifting_error
+
+    rng = np.random.default_rng(0)
+    facing = np.stack([motion(0, 64, rng) for _ in range(3)])
+    a = np.radians(70.0)
+    turn = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    turned = facing @ turn.T
+    assert np.allclose(facing_front(turned[0])[..., [0, 2]], front_view(turned[0]))
+    assert np.allclose(frontal_windows(turned), frontal_windows(facing))
+    scores = [lifting_error(frontal_windows(w), w, np.zeros(3, int), ["wave"], FPS)["all"] for w in (facing, turned)]
+    for key in ("mpjpe_m", "pa_mpjpe_m", "depth_flip_rate"):
+        assert scores[1][key] == pytest.approx(scores[0][key], abs=1e-6)

@@ -185,10 +185,18 @@ def mean_facing(body25):
     return float(np.angle(np.exp(1j * facing_yaw(body25)).mean()))
 
 
-def front_view(body25):
-    """(T, 25, 3) Z-up joints -> (T, 25, 2) as an orthographic camera in front of the
-    dancer sees them (turned by the sequence's mean facing): x to the viewer's right, y up."""
+def facing_front(body25):
+    """(T, 25, 3) Z-up joints turned about Z by minus the sequence's mean facing: the
+    dancer faces -Y, towards the camera of front_view, whose image is this X and Z and
+    whose depth is this Y (the lifter's avatar frame)."""
     body25 = np.asarray(body25, dtype=np.float64)
     yaw = mean_facing(body25)
     c, s = np.cos(-yaw), np.sin(-yaw)
-    return np.stack([c * body25[..., 0] - s * body25[..., 1], body25[..., 2]], axis=-1)  # facing -Y, the camera
+    x, y = body25[..., 0], body25[..., 1]
+    return np.stack([c * x - s * y, s * x + c * y, body25[..., 2]], axis=-1)
+
+
+def front_view(body25):
+    """(T, 25, 3) Z-up joints -> (T, 25, 2) as an orthographic camera in front of the
+    dancer sees them (turned by the sequence's mean facing): x to the viewer's right, y up."""
+    return facing_front(body25)[..., [0, 2]]  # facing -Y, the camera

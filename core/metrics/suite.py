@@ -65,12 +65,15 @@ def lift_windows(windows, fps, target_lengths=None, camera="generator"):
 
 def lifting_error(windows2d, joints3d, styles, style_names, fps):
     """Lift the real 2D windows (onto the true skeleton's bone lengths) and compare with
-    the motion capture they were projected from."""
+    the motion capture they were projected from, turned as their camera saw it
+    (real_data.frontal_windows: each window from the dancer's mean facing)."""
+    from ..data.body25 import facing_front
     from ..lift.lifting import bone_lengths
 
     lengths = np.median(bone_lengths(joints3d), axis=1)  # (M, 24) per window
     lifted = lift_windows(windows2d, fps, lengths, camera="level")
-    per = [(mpjpe(p, t), pa_mpjpe(p, t), depth_flip_rate(p, t)) for p, t in zip(lifted, joints3d)]
+    truth = [facing_front(t) for t in joints3d]
+    per = [(mpjpe(p, t), pa_mpjpe(p, t), depth_flip_rate(p, t)) for p, t in zip(lifted, truth)]
     per = np.array(per)
 
     def summary(mask):
