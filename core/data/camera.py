@@ -72,7 +72,13 @@ def mirror_2d(poses):
     return (poses * np.array([-1.0, 1.0]))[..., list(MIRROR), :]
 
 
-def camera_rig(centre, facing, yaws, rng, distance=(4.0, 6.5), elevation=(0.0, 10.0), height=(0.9, 1.5)):
+# the GAN's training cameras (camera_rig's ranges): metres away, degrees above, aim height in metres
+RIG_DISTANCE = (4.0, 6.5)
+RIG_ELEVATION = (0.0, 10.0)
+RIG_HEIGHT = (0.9, 1.5)
+
+
+def camera_rig(centre, facing, yaws, rng, distance=RIG_DISTANCE, elevation=RIG_ELEVATION, height=RIG_HEIGHT):
     """Cameras around a dancer at `centre` (x, y) who faces yaw `facing` (radians, as
     body25.facing_yaw): one per yaw in `yaws` (degrees, relative to the facing), each
     with a distance (m), elevation (deg) and aim height (m) drawn uniformly from the

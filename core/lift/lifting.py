@@ -15,7 +15,8 @@ Two ways to get each bone's 3D direction (LiftOptions.method):
   Viterbi pass over time (body priors as unary costs, change of the 3D direction between
   frames as transition cost, so a sign can switch only where the bone passes through the
   image plane).
-Either way the pelvis is then kept within a human twist of the shoulders (core.lift.twist),
+Either way the view's downward look is taken out of the bones (core.lift.perspective: the
+generator's 2D is seen from above), the pelvis is kept within a human twist of the shoulders (core.lift.twist),
 the joints are rebuilt from the mid-hip with the target skeleton's bone lengths (constant
 over time), knees bent backwards are turned forwards (core.lift.knees), and the joints are
 put on the floor, carried in depth while a foot is planted, and planted feet are locked

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..data.camera import RIG_DISTANCE, RIG_ELEVATION, RIG_HEIGHT
 from ..errors import DanceError
 
 CMU_TORSO_M = 0.49  # median neck-to-mid-hip length of the CMU training skeletons
@@ -37,9 +38,10 @@ class ViewCamera:
         return np.arctan2(self.height - np.asarray(heights, dtype=np.float64), self.distance)
 
 
-def rig_camera(distance_m=5.25, elevation_deg=5.0, aim_m=1.2, torso_m=CMU_TORSO_M):
-    """The camera_rig's mean camera (distance 4-6.5 m, elevation 0-10 deg, aim 0.9-1.5 m)
-    in torso lengths: the view the generator's dances imitate."""
+def rig_camera(distance_m=np.mean(RIG_DISTANCE), elevation_deg=np.mean(RIG_ELEVATION), aim_m=np.mean(RIG_HEIGHT),
+               torso_m=CMU_TORSO_M):
+    """The camera_rig's mean camera (distance 4-6.5 m, elevation 0-10 deg, aim 0.9-1.5 m:
+    5.25 m, 5 deg, 1.2 m) in torso lengths: the view the generator's dances imitate."""
     e = np.radians(elevation_deg)
     return ViewCamera(height=(aim_m + distance_m * np.sin(e)) / torso_m, distance=distance_m * np.cos(e) / torso_m)
 

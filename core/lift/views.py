@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..data.body25 import mean_facing
-from ..data.camera import Camera
+from ..data.camera import RIG_DISTANCE, RIG_ELEVATION, RIG_HEIGHT, Camera
 from ..data.normalise import normalise
 from ..skeleton import MID_HIP, MIRROR, NECK
 
@@ -45,7 +45,7 @@ def sample_view(joints, rng, max_yaw=60.0, kinds=VIEW_KINDS, mirror=True):
     centre = joints[:, MID_HIP, :2].mean(axis=0)
     yaw = dancer_facing(joints) + np.radians(rng.uniform(-max_yaw, max_yaw))
     if kind == "gan":
-        distance, elevation, height = rng.uniform(4.0, 6.5), rng.uniform(0.0, 10.0), rng.uniform(0.9, 1.5)
+        distance, elevation, height = rng.uniform(*RIG_DISTANCE), rng.uniform(*RIG_ELEVATION), rng.uniform(*RIG_HEIGHT)
     elif kind == "wide":
         distance, elevation, height = rng.uniform(2.5, 4.0), rng.uniform(-5.0, 20.0), rng.uniform(0.8, 1.6)
     else:
