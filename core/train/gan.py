@@ -72,6 +72,12 @@ and pop's largest kinetic-FID gap is the right hip's horizontal energy (+2.2 to 
 standard deviations, the pelvis pumping about the left hip). W x the kinetic term's rank matching on
 each clip's per-bone log coefficient of variation of length over the frames (BODY_BONES).
 
+The excursion term (`--excursion-weight W`, not in the paper): the kinetic features see how fast
+each joint moves from frame to frame, not how far a limb travels from a pose within seconds.
+Measured on the check's songs: the shipped salsa holds its partner-frame arm, its elbows and
+wrists moving 0.26 torso lengths about the mid-hip over 2 s against real salsa's 0.48-0.54.
+W x the kinetic term's rank matching on each clip's log mean 2 s excursion of the elbows and wrists.
+
 The anchor term (`--anchor-weight W` with `--tune-style`, not in the paper): a tune trains only
 its style's rows, which on a parent whose shared weights suit the other styles left pop 4-7 x
 the floor (model card). An anchored tune trains every weight on the tuned style's clips and
@@ -113,6 +119,7 @@ SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "ju
                                 "part_mix": 0.0, "part_mix_styles": None, "centre_limbs": False,
                                 "tune_learning_rate": TUNE_LEARNING_RATE, "orientation_weight": 0.0,
                                 "discriminator_only_until": 0, "rigidity_weight": 0.0,
+                                "excursion_weight": 0.0,
                                 "learning_rate": GENERATOR_LEARNING_RATE, "anchor_weight": 0.0,
                                 "anchor_from": None, "anchor_orientation_weight": 0.0}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
@@ -207,6 +214,10 @@ def add_train_parser(sub):
                    help="weight of an extra generator loss: the kinetic term's rank matching on how much each bone's "
                         "2D length varies within a clip (log coefficient of variation over the frames, the hip and "
                         "shoulder widths included), against the style's real quantiles; 0 = off")
+    p.add_argument("--excursion-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: the kinetic term's rank matching on how far each elbow "
+                        "and wrist moves about the mid-hip between frames 2 s apart, against the style's real "
+                        "quantiles (arms out of a held pose); 0 = off")
     p.add_argument("--novelty-quantile", type=float, default=0.5,
                    help="the novelty term's margin per style: this quantile of the training windows' distances "
                         "to the nearest window of another trial (how far one real performance is from the rest)")
@@ -506,6 +517,11 @@ BONES = tuple((j, parent) for j, parent in enumerate(PARENTS) if parent >= 0)
 # alone the novelty term folded pop's pelvis (mid-hip off the line of the hips, hip width 0.45 x
 # real at full hip-bone length), where in real data the two hips and the mid-hip are in line.
 BODY_BONES = BONES + ((12, 9), (5, 2))
+# The body term also holds each foot's heel-to-big-toe span: the tree's foot bones both hang from
+# the ankle, and the shipped salsa kept their lengths while its heel swung round under the toe
+# (2D heel to toe 0.09 torso lengths against its training windows' 0.24), so its lifted heels rode up.
+FOOT_SPANS = ((JOINT_INDEX["LHeel"], JOINT_INDEX["LBigToe"]), (JOINT_INDEX["RHeel"], JOINT_INDEX["RBigToe"]))
+BODY_TERM_SPANS = BODY_BONES + FOOT_SPANS
 
 
 def _log_gap(ordered, target):
@@ -534,18 +550,19 @@ def body_statistics(torch, clips, fps):
 
 
 def style_bone_quantiles(torch, windows, styles, num_styles, chunk=1024):
-    """(num_styles, SPREAD_QUANTILES, len(BODY_BONES)): per style, quantiles 0..1 of the real
-    clips' bone_statistics over BODY_BONES; a style without windows gets zeros."""
-    features = _per_clip(torch, windows, lambda clips: bone_statistics(torch, clips.double(), BODY_BONES), chunk)
+    """(num_styles, SPREAD_QUANTILES, len(BODY_TERM_SPANS)): per style, quantiles 0..1 of the real
+    clips' bone_statistics over BODY_TERM_SPANS; a style without windows gets zeros."""
+    features = _per_clip(torch, windows, lambda clips: bone_statistics(torch, clips.double(), BODY_TERM_SPANS),
+                         chunk)
     return _style_quantiles(torch, features, styles, num_styles, fill=0.0)
 
 
 def body_mismatch(torch, fake, styles, quantiles):
     """The body term (--body-weight): the kinetic term's rank matching on the lengths of
-    BODY_BONES alone, so a term that rewards looking unlike the training clips
+    BODY_TERM_SPANS alone, so a term that rewards looking unlike the training clips
     (--novelty-weight) is not met with another body: measured with the novelty term and the kinetic term's bone
     lengths only, the torso came out 0.67 x real."""
-    return _rank_mismatch(torch, bone_statistics(torch, fake, BODY_BONES), styles, quantiles, _log_gap)
+    return _rank_mismatch(torch, bone_statistics(torch, fake, BODY_TERM_SPANS), styles, quantiles, _log_gap)
 
 
 RIGIDITY_FLOOR = 1e-3  # added to the coefficient of variation before its log: real bones vary by 1-20 %
@@ -692,6 +709,45 @@ def orientation_mismatch(torch, fake, styles, quantiles):
     (measured without it: the novelty pop's limbs pointed as ballet's do)."""
     return _rank_mismatch(torch, orientation_histograms(torch, fake), styles, quantiles,
                           lambda ordered, target: (ordered - target).abs())
+
+
+EXCURSION_SECONDS = 2.0  # how far apart the two frames of an excursion are: a held stance lasts seconds
+# Arms only. With the knees and ankles too, an anchored salsa tune sped salsa to 1.38-1.47 x real within
+# two epochs: in 64-frame training clips the generated legs travel less over 2 s than the training
+# windows' (knees 0.13 against 0.22 torso lengths), in songs as much as real ones (0.26 against 0.23-0.25).
+EXCURSION_JOINTS = tuple(JOINT_INDEX[n] for n in ("RElbow", "RWrist", "LElbow", "LWrist"))
+
+
+def excursion_lag(frames, fps):
+    """The excursion's lag in frames: EXCURSION_SECONDS, at most half the clip."""
+    return max(1, min(int(round(EXCURSION_SECONDS * fps)), frames // 2))
+
+
+def excursion_statistics(torch, clips, fps):
+    """(B, T, 25, 2) -> (B, len(EXCURSION_JOINTS)): for each elbow and wrist, the log mean
+    distance it moves about the mid-hip between frames excursion_lag apart: how far the arms
+    travel from a pose within seconds, where the kinetic features see only how fast they move
+    from frame to frame (an arm that shakes in place reads as a moving one there, and as a
+    held one here)."""
+    lag = excursion_lag(clips.shape[1], fps)
+    relative = clips[:, :, list(EXCURSION_JOINTS)] - clips[:, :, MID_HIP:MID_HIP + 1]
+    step = ((relative[:, lag:] - relative[:, :-lag]) ** 2).sum(dim=-1).add(1e-12).sqrt()
+    return torch.log(step.mean(dim=1) + KINETIC_FLOOR)
+
+
+def style_excursion_quantiles(torch, windows, styles, num_styles, fps, chunk=1024):
+    """(num_styles, SPREAD_QUANTILES, len(EXCURSION_JOINTS)): per style, quantiles 0..1 of the
+    real clips' excursion_statistics; a style without windows gets zeros."""
+    features = _per_clip(torch, windows, lambda clips: excursion_statistics(torch, clips.double(), fps), chunk)
+    return _style_quantiles(torch, features, styles, num_styles, fill=0.0)
+
+
+def excursion_mismatch(torch, fake, styles, quantiles, fps):
+    """The excursion term (--excursion-weight): the kinetic term's rank matching on
+    excursion_statistics, so a tune can bring a style's arms out of a held frame (measured on
+    the check's songs: the shipped salsa's arms travel 0.26 torso lengths over 2 s, real
+    salsa's 0.48-0.54)."""
+    return _rank_mismatch(torch, excursion_statistics(torch, fake, fps), styles, quantiles, _log_gap)
 
 
 def _centred(clips):
@@ -858,6 +914,8 @@ class GanTrainer:
             self.novelty_reference = ([b if b is None else b.to(self.device) for b in banks], margins)
         self.rigidity_reference = self._style_reference("rigidity_weight", style_rigidity_quantiles)
         self.orientation_reference = self._style_reference("orientation_weight", style_orientation_quantiles)
+        self.excursion_reference = self._style_reference(
+            "excursion_weight", lambda *data: style_excursion_quantiles(*data, fps))
         self.part_mixer = None
         if self.config["part_mix"] > 0:
             if groups is None:
@@ -907,6 +965,8 @@ class GanTrainer:
              lambda fake, real, styles: orientation_mismatch(torch, fake, styles, self.orientation_reference)),
             ("rigidity", "rigidity_weight",
              lambda fake, real, styles: rigidity_mismatch(torch, fake, styles, self.rigidity_reference)),
+            ("excursion", "excursion_weight",
+             lambda fake, real, styles: excursion_mismatch(torch, fake, styles, self.excursion_reference, fps)),
         )
         return [(name, self.config[key], term) for name, key, term in terms if self.config[key] > 0]
 
@@ -1417,7 +1477,8 @@ def run(args):
                            ("--spread-weight", args.spread_weight), ("--kinetic-weight", args.kinetic_weight),
                            ("--contact-weight", args.contact_weight), ("--novelty-weight", args.novelty_weight),
                            ("--body-weight", args.body_weight), ("--orientation-weight", args.orientation_weight),
-                           ("--rigidity-weight", args.rigidity_weight)):
+                           ("--rigidity-weight", args.rigidity_weight),
+                           ("--excursion-weight", args.excursion_weight)):
         if weight < 0:
             raise DanceError(f"{option} must be 0 (off) or positive, got {weight}")
     if args.judge_mode != "frozen" and args.style_weight <= 0:
@@ -1483,6 +1544,7 @@ def run(args):
         "body_weight": args.body_weight, "part_mix": args.part_mix, "part_mix_styles": args.part_mix_styles,
         "centre_limbs": args.centre_limbs, "orientation_weight": args.orientation_weight,
         "discriminator_only_until": args.discriminator_only_until, "rigidity_weight": args.rigidity_weight,
+        "excursion_weight": args.excursion_weight,
         "anchor_weight": args.anchor_weight,
         "anchor_from": os.path.abspath(args.anchor_from) if args.anchor_from else None,
         "anchor_orientation_weight": args.anchor_orientation_weight,

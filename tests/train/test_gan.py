@@ -10,7 +10,9 @@ import torch
 from support import paper_layout_dataset, tiny_data
 
 from core.errors import DanceError
+from core.skeleton import JOINT_INDEX
 from core.train.gan import (
+    EXCURSION_JOINTS,
     ORIENTATION_BONES,
     GanTrainer,
     balanced_indices,
@@ -18,6 +20,7 @@ from core.train.gan import (
     body_mismatch,
     bone_statistics,
     contact_mismatch,
+    excursion_mismatch,
     foot_slide,
     jerk_mismatch,
     jerk_power,
@@ -39,6 +42,7 @@ from core.train.gan import (
     style_speed_quantiles,
     style_bone_quantiles,
     style_contact_shares,
+    style_excursion_quantiles,
     style_kinetic_quantiles,
     style_spectra,
     velocity_band_power,
@@ -487,7 +491,33 @@ def test_body_term_sees_a_folded_pelvis_that_keeps_every_bone_of_the_tree():
     real = torch.from_numpy(windows)
     assert torch.allclose(bone_statistics(torch, folded), bone_statistics(torch, real), atol=1e-4)  # the tree's bones
     term_real, term_folded = (body_mismatch(torch, w, labels, quantiles).item() for w in (real, folded))
-    assert term_folded > 0.02 and term_folded > 5 * term_real  # |log 0.5| = 0.69 on 1 of 26 bones
+    assert term_folded > 0.02 and term_folded > 5 * term_real  # |log 0.5| = 0.69 on 1 of 28 spans
+
+
+def heels_under_the_toes(windows):
+    """The same clips with each heel swung about its ankle (its bone's length kept) to point
+    the way the big toe does, half the toe's distance out: a foot folded onto itself."""
+    out = windows.copy()
+    for ankle, heel, toe in ((11, 24, 22), (14, 21, 19)):
+        length = np.linalg.norm(out[:, :, heel] - out[:, :, ankle], axis=-1, keepdims=True)
+        toward = out[:, :, toe] - out[:, :, ankle]
+        toward /= np.linalg.norm(toward, axis=-1, keepdims=True) + 1e-9
+        out[:, :, heel] = out[:, :, ankle] + length * toward
+    return out
+
+
+def test_body_term_sees_a_heel_folded_under_the_toe_that_keeps_both_foot_bones():
+    windows, styles = tiny_data(count=24)
+    for ankle, heel, toe in ((11, 24, 22), (14, 21, 19)):  # as in real data: the heel behind the ankle, the toe ahead
+        windows[:, :, heel] = windows[:, :, ankle] + [-0.1, -0.05]
+        windows[:, :, toe] = windows[:, :, ankle] + [0.2, -0.1]
+    quantiles = style_bone_quantiles(torch, windows, styles, 3)
+    labels = torch.from_numpy(styles)
+    folded = torch.from_numpy(heels_under_the_toes(windows).astype(np.float32))
+    real = torch.from_numpy(windows)
+    assert torch.allclose(bone_statistics(torch, folded), bone_statistics(torch, real), atol=1e-4)  # the tree's bones
+    term_real, term_folded = (body_mismatch(torch, w, labels, quantiles).item() for w in (real, folded))
+    assert term_folded > 0.03 and term_folded > 5 * term_real
 
 
 def test_training_with_the_novelty_term_reports_it_and_needs_the_trials():
@@ -1035,3 +1065,41 @@ def test_tuning_a_style_with_style_norms_moves_only_its_own_rows():
 
     with pytest.raises(DanceError, match="style norms off.*style norms on"):
         GanTrainer(windows, styles, ["a", "b", "c"], CONFIG).load_state(tuned.state())
+
+
+def arms_swinging(reach, count=8, frames=32, seed=0):
+    """arms_at figures whose arms swing up and down by `reach` radians over the clip, slowly
+    (one swing a clip), each clip in its own phase: how far the wrists travel over seconds."""
+    clips = arms_at(-90.0, count, frames, seed)
+    rng = np.random.default_rng(seed)
+    phase = rng.uniform(0, 2 * np.pi, (count, 1))
+    angle = np.radians(-90.0) + reach * np.sin(np.linspace(0, 2 * np.pi, frames)[None] + phase)
+    step = 0.8 * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+    for shoulder, elbow, wrist in ((2, 3, 4), (5, 6, 7)):
+        clips[:, :, elbow] = clips[:, :, shoulder] + step
+        clips[:, :, wrist] = clips[:, :, elbow] + step
+    return clips.astype(np.float32)
+
+
+def test_excursion_term_tells_a_held_arm_and_a_step_frees_it():
+    real = arms_swinging(1.0)
+    quantiles = style_excursion_quantiles(torch, real, np.zeros(len(real), int), 1, 24.0)
+    labels = torch.zeros(len(real), dtype=torch.long)
+    same = excursion_mismatch(torch, torch.from_numpy(arms_swinging(1.0, seed=1)), labels, quantiles, 24.0).item()
+    held = torch.from_numpy(arms_swinging(0.1, seed=1)).requires_grad_(True)  # the arm shakes in place
+    term = excursion_mismatch(torch, held, labels, quantiles, 24.0)
+    assert term.item() > 5 * max(same, 1e-2)
+    term.backward()
+    wrists = [JOINT_INDEX["RWrist"], JOINT_INDEX["LWrist"]]
+    assert torch.isfinite(held.grad).all() and held.grad[:, :, wrists].abs().max() > 0
+    arms = [JOINT_INDEX[n] for n in ("RElbow", "RWrist", "LElbow", "LWrist")]
+    stepped = held.detach().clone()  # the arms alone: the legs stand as still as the reference's
+    stepped[:, :, arms] -= 0.05 * held.grad[:, :, arms] / held.grad[:, :, arms].abs().max()
+    assert excursion_mismatch(torch, stepped, labels, quantiles, 24.0).item() < term.item()
+    assert set(EXCURSION_JOINTS) == set(arms)
+
+
+def test_training_with_the_excursion_term_reports_it_and_stays_finite():
+    losses_plain, losses, _, moved = trained_with_and_without({"excursion_weight": 30.0}, epochs=1)
+    assert "excursion" in losses and "excursion" not in losses_plain
+    assert losses["excursion"] >= 0.0 and torch.isfinite(moved).all()
