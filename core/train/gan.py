@@ -519,7 +519,8 @@ BONES = tuple((j, parent) for j, parent in enumerate(PARENTS) if parent >= 0)
 BODY_BONES = BONES + ((12, 9), (5, 2))
 # The body term also holds each foot's heel-to-big-toe span: the tree's foot bones both hang from
 # the ankle, and the shipped salsa kept their lengths while its heel swung round under the toe
-# (2D heel to toe 0.09 torso lengths against its training windows' 0.24), so its lifted heels rode up.
+# (2D heel to toe 0.09 torso lengths in the check's frontal view, its training trials 0.18 there), so
+# its lifted heels rode up.
 FOOT_SPANS = ((JOINT_INDEX["LHeel"], JOINT_INDEX["LBigToe"]), (JOINT_INDEX["RHeel"], JOINT_INDEX["RBigToe"]))
 BODY_TERM_SPANS = BODY_BONES + FOOT_SPANS
 
