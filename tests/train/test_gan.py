@@ -551,8 +551,13 @@ def arms_at(angle_degrees, count=8, frames=16, seed=0):
     pose = 0.5 * (pose + mirrored)  # left and right mirror images of each other, as the reference's copies are
     rng = np.random.default_rng(seed)
     clips = np.repeat(pose[None, None], count, axis=0).repeat(frames, axis=1)
-    sway = np.radians(angle_degrees + rng.normal(0, 4, (count, frames)))
-    step = 0.8 * np.stack([np.cos(sway), np.sin(sway)], axis=-1)
+    return point_arms(clips, np.radians(angle_degrees + rng.normal(0, 4, (count, frames))))
+
+
+def point_arms(clips, angle):
+    """`clips` with both upper arms and forearms (0.8 long each) pointing at `angle` (radians,
+    one per clip and frame) in the image plane, from the shoulders."""
+    step = 0.8 * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
     for shoulder, elbow, wrist in ((2, 3, 4), (5, 6, 7)):
         clips[:, :, elbow] = clips[:, :, shoulder] + step
         clips[:, :, wrist] = clips[:, :, elbow] + step
@@ -1073,12 +1078,7 @@ def arms_swinging(reach, count=8, frames=32, seed=0):
     clips = arms_at(-90.0, count, frames, seed)
     rng = np.random.default_rng(seed)
     phase = rng.uniform(0, 2 * np.pi, (count, 1))
-    angle = np.radians(-90.0) + reach * np.sin(np.linspace(0, 2 * np.pi, frames)[None] + phase)
-    step = 0.8 * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
-    for shoulder, elbow, wrist in ((2, 3, 4), (5, 6, 7)):
-        clips[:, :, elbow] = clips[:, :, shoulder] + step
-        clips[:, :, wrist] = clips[:, :, elbow] + step
-    return clips.astype(np.float32)
+    return point_arms(clips, np.radians(-90.0) + reach * np.sin(np.linspace(0, 2 * np.pi, frames)[None] + phase))
 
 
 def test_excursion_term_tells_a_held_arm_and_a_step_frees_it():
