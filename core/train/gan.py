@@ -83,7 +83,9 @@ its style's rows, which on a parent whose shared weights suit the other styles l
 the floor (model card). An anchored tune trains every weight on the tuned style's clips and
 holds each other style's clips to the starting generator's from the same noise (W x mean L1),
 as "learning without forgetting" does. Batch norm stays frozen as in a tune, so what trains is
-what ships.
+what ships. `--anchor-legs-weight W` holds the tuned style's own lower body the same way, so a
+term on its arms cannot buy them with faster legs; `--anchor-bones-weight W` holds its bones'
+2D lengths, so that term cannot buy them with longer forearms either.
 """
 
 import contextlib
@@ -121,7 +123,8 @@ SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "ju
                                 "discriminator_only_until": 0, "rigidity_weight": 0.0,
                                 "excursion_weight": 0.0,
                                 "learning_rate": GENERATOR_LEARNING_RATE, "anchor_weight": 0.0,
-                                "anchor_from": None, "anchor_orientation_weight": 0.0}
+                                "anchor_from": None, "anchor_orientation_weight": 0.0,
+                                "anchor_legs_weight": 0.0, "anchor_bones_weight": 0.0}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -250,6 +253,17 @@ def add_train_parser(sub):
                         "independent check's features) to the anchor generator's clip's: W x their mean L1. The L1 "
                         "on the joints lets a few windows change what the check's linear classifier calls them; "
                         "0 = off")
+    p.add_argument("--anchor-legs-weight", type=float, default=0.0,
+                   help="with --anchor-weight: also hold the tuned style's lower body (mid-hip, hips, knees, "
+                        "ankles, heels, toes) to the anchor generator's clip from the same noise: W x their mean L1, "
+                        "so the other terms change its upper body only (the excursion term alone sped salsa's "
+                        "legs up with its arms); 0 = off")
+    p.add_argument("--anchor-bones-weight", type=float, default=0.0,
+                   help="with --anchor-weight: also hold the length of each of the tuned style's 2D bones (its log "
+                        "mean over the clip) to the anchor generator's clip's from the same noise: W x their mean L1, "
+                        "so a term on where the arms go is not met by longer or shorter ones (the excursion term "
+                        "alone gave salsa 2D forearms 1.34-1.44 x real); unlike --body-weight it asks for no "
+                        "length the anchor does not already have; 0 = off")
     p.add_argument("--anchor-from", default=None, metavar="PATH",
                    help="with --anchor-weight and --init-from: hold the other styles to this generator's dances "
                         "(a checkpoint RUN/epochs/epN.pt, a run folder or an exported .npz of the same network) instead of the "
@@ -550,20 +564,31 @@ def body_statistics(torch, clips, fps):
     return torch.cat([kinetic_statistics(torch, clips, fps), bone_statistics(torch, clips)], dim=1)
 
 
-def style_bone_quantiles(torch, windows, styles, num_styles, chunk=1024):
-    """(num_styles, SPREAD_QUANTILES, len(BODY_TERM_SPANS)): per style, quantiles 0..1 of the real
-    clips' bone_statistics over BODY_TERM_SPANS; a style without windows gets zeros."""
-    features = _per_clip(torch, windows, lambda clips: bone_statistics(torch, clips.double(), BODY_TERM_SPANS),
-                         chunk)
+def body_term_spans(config):
+    """The spans the body term holds: BODY_TERM_SPANS, less those whose two ends
+    --anchor-legs-weight holds to the anchor's already. With both on the same joints the two
+    terms pulled the tuned style's legs apart and the shared weights moved the other styles:
+    in an anchored salsa tune pop's planted-foot frames in the check fell 588 -> 93 in three
+    epochs with the heel-to-toe spans held, and pop's kinetic FID rose 1.41 -> 1.53-1.63 with
+    the leg bones held (1.41 with neither)."""
+    if config.get("anchor_legs_weight", 0.0) <= 0:
+        return BODY_TERM_SPANS
+    return tuple(span for span in BODY_TERM_SPANS if not set(span) <= set(ANCHOR_LEG_JOINTS))
+
+
+def style_bone_quantiles(torch, windows, styles, num_styles, chunk=1024, spans=BODY_TERM_SPANS):
+    """(num_styles, SPREAD_QUANTILES, len(spans)): per style, quantiles 0..1 of the real
+    clips' bone_statistics over `spans`; a style without windows gets zeros."""
+    features = _per_clip(torch, windows, lambda clips: bone_statistics(torch, clips.double(), spans), chunk)
     return _style_quantiles(torch, features, styles, num_styles, fill=0.0)
 
 
-def body_mismatch(torch, fake, styles, quantiles):
+def body_mismatch(torch, fake, styles, quantiles, spans=BODY_TERM_SPANS):
     """The body term (--body-weight): the kinetic term's rank matching on the lengths of
-    BODY_TERM_SPANS alone, so a term that rewards looking unlike the training clips
+    `spans` alone, so a term that rewards looking unlike the training clips
     (--novelty-weight) is not met with another body: measured with the novelty term and the kinetic term's bone
     lengths only, the torso came out 0.67 x real."""
-    return _rank_mismatch(torch, bone_statistics(torch, fake, BODY_TERM_SPANS), styles, quantiles, _log_gap)
+    return _rank_mismatch(torch, bone_statistics(torch, fake, spans), styles, quantiles, _log_gap)
 
 
 RIGIDITY_FLOOR = 1e-3  # added to the coefficient of variation before its log: real bones vary by 1-20 %
@@ -717,6 +742,9 @@ EXCURSION_SECONDS = 2.0  # how far apart the two frames of an excursion are: a h
 # two epochs: in 64-frame training clips the generated legs travel less over 2 s than the training
 # windows' (knees 0.13 against 0.22 torso lengths), in songs as much as real ones (0.26 against 0.23-0.25).
 EXCURSION_JOINTS = tuple(JOINT_INDEX[n] for n in ("RElbow", "RWrist", "LElbow", "LWrist"))
+# What --anchor-legs-weight holds: the lower body, the path of the mid-hip with it.
+ANCHOR_LEG_JOINTS = (MID_HIP, *LIMBS["right_leg"], *LIMBS["left_leg"],
+                     *(JOINT_INDEX[n] for n in ("LBigToe", "LSmallToe", "LHeel", "RBigToe", "RSmallToe", "RHeel")))
 
 
 def excursion_lag(frames, fps):
@@ -901,7 +929,9 @@ class GanTrainer:
             self.motion_reference = tuple(r.to(self.device) for r in style_motion_reference(
                 torch, self.windows, self.styles, len(style_names)))
         self.spread_reference = self._style_reference("spread_weight", style_speed_quantiles)
-        self.body_reference = self._style_reference("body_weight", style_bone_quantiles)
+        body_spans = body_term_spans(self.config)
+        self.body_reference = self._style_reference(
+            "body_weight", lambda *data: style_bone_quantiles(*data, spans=body_spans))
         fps = config.get("fps", 24.0)
         self.kinetic_reference = self._style_reference(
             "kinetic_weight", lambda *data: style_kinetic_quantiles(*data, fps))
@@ -947,6 +977,7 @@ class GanTrainer:
         """[(loss name, weight, term(fake, real, clip styles))]: the extra generator losses
         switched on (weight > 0; their references exist then), in the order they are added."""
         torch, fps = self.torch, self.config.get("fps", 24.0)
+        body_spans = body_term_spans(self.config)
         terms = (
             ("jerk", "jerk_weight", lambda fake, real, styles: jerk_mismatch(torch, fake, real)),
             ("spectrum", "spectrum_weight",
@@ -959,7 +990,8 @@ class GanTrainer:
              lambda fake, real, styles: kinetic_mismatch(torch, fake, styles, self.kinetic_reference, fps)),
             ("contact", "contact_weight",
              lambda fake, real, styles: contact_mismatch(torch, fake, styles, self.contact_reference, fps)),
-            ("body", "body_weight", lambda fake, real, styles: body_mismatch(torch, fake, styles, self.body_reference)),
+            ("body", "body_weight",
+             lambda fake, real, styles: body_mismatch(torch, fake, styles, self.body_reference, body_spans)),
             ("novelty", "novelty_weight",
              lambda fake, real, styles: novelty_shortfall(torch, fake, styles, *self.novelty_reference)),
             ("orientation", "orientation_weight",
@@ -1046,6 +1078,24 @@ class GanTrainer:
         if not held:
             return joints, None
         return joints, (orientation_histograms(torch, fake) - start_histograms).abs().sum(dim=1).mean()
+
+    def tuned_anchor_shortfall(self, fake, noise, step_styles):
+        """The anchor's holds on the tuned style's own clips: {loss name: value} for
+        --anchor-legs-weight (the mean L1, summed over x, y, between its lower-body joints,
+        ANCHOR_LEG_JOINTS, and the anchor generator's from the same noise) and
+        --anchor-bones-weight (the mean L1 between each BODY_BONES span's log mean 2D length
+        over the clip and the anchor's clip's), for those switched on."""
+        torch = self.torch
+        with torch.no_grad():
+            start = self.middle(self.anchor(noise, step_styles))
+        out = {}
+        if self.config["anchor_legs_weight"] > 0:
+            legs = list(ANCHOR_LEG_JOINTS)
+            out["anchor_legs"] = (fake[:, :, legs] - start[:, :, legs]).abs().sum(dim=-1).mean()
+        if self.config["anchor_bones_weight"] > 0:
+            out["anchor_bones"] = (bone_statistics(torch, fake, BODY_BONES)
+                                   - bone_statistics(torch, start, BODY_BONES)).abs().mean()
+        return out
 
     # -- state ---------------------------------------------------------------
     def state(self):
@@ -1253,6 +1303,10 @@ class GanTrainer:
                 if orientation is not None:
                     losses["anchor_orientation"] = orientation.item()
                     g_loss = g_loss + self.config["anchor_orientation_weight"] * orientation
+            if tuned.any() and (self.config["anchor_legs_weight"] > 0 or self.config["anchor_bones_weight"] > 0):
+                for name, value in self.tuned_anchor_shortfall(fake[tuned], noise[tuned], step_styles[tuned]).items():
+                    losses[name] = value.item()
+                    g_loss = g_loss + self.config[name + "_weight"] * value
             fake, real, frame_styles = fake[tuned], real[tuned], frame_styles[tuned]
             b = fake.shape[0]
         if b:  # (an anchored step may draw no clip of the tuned style)
@@ -1508,6 +1562,11 @@ def run(args):
     if args.anchor_orientation_weight < 0 or (args.anchor_orientation_weight > 0 and not args.anchor_weight > 0):
         raise DanceError(f"--anchor-orientation-weight adds to the anchor of an anchored tune: give it with "
                          f"--anchor-weight W and a positive weight (0 = off), got {args.anchor_orientation_weight}")
+    for option, weight, what in (("--anchor-legs-weight", args.anchor_legs_weight, "legs"),
+                                 ("--anchor-bones-weight", args.anchor_bones_weight, "bone lengths")):
+        if weight < 0 or (weight > 0 and not args.anchor_weight > 0):
+            raise DanceError(f"{option} holds the tuned style's {what} in an anchored tune: give it with "
+                             f"--anchor-weight W and a positive weight (0 = off), got {weight}")
     if args.anchor_from and not (args.anchor_weight > 0 and (args.init_from or args.resume)):
         raise DanceError("--anchor-from is the generator an anchored tune holds the other styles to: give it with "
                          "--anchor-weight W and --init-from (a resumed run keeps the anchor it started with)")
@@ -1549,6 +1608,8 @@ def run(args):
         "anchor_weight": args.anchor_weight,
         "anchor_from": os.path.abspath(args.anchor_from) if args.anchor_from else None,
         "anchor_orientation_weight": args.anchor_orientation_weight,
+        "anchor_legs_weight": args.anchor_legs_weight,
+        "anchor_bones_weight": args.anchor_bones_weight,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

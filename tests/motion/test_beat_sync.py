@@ -63,17 +63,22 @@ def shipped():
 
 def test_motion_beats_land_on_a_click_track(shipped):
     """The user's view: a 120 BPM click, the shipped generator, sync on: most motion beats
-    sit within a frame of a click (chance about a quarter), and far more than without."""
+    sit within a frame of a click (chance about a quarter), and far more than without. Over
+    three dances: one dance's share swings with its seed (pop, seeds 0-9: 0.47-0.71)."""
     x, truth = clicks([(120, 99)], 16.0)
     beats = track(x, RATE)
     seg = single_style(16.0, "pop")
-    on = generate_dance(shipped, 16.0, 3, seg, fps=FPS, beats=beats)
-    off = generate_dance(shipped, 16.0, 3, seg, fps=FPS, beats=beats, beat_sync=False)
-    share_on = on_beat_share(motion_beats(on.poses, FPS), truth, FPS)
-    share_off = on_beat_share(motion_beats(off.poses, FPS), truth, FPS)
-    assert share_on >= 0.5 and share_on > share_off + 0.2
-    assert on_beat_share(motion_beats(on.poses, FPS), half_beat_shifted(truth), FPS) < 0.3
-    np.testing.assert_allclose(on.beats, beats.beat_times)
+    shares = {"on": [], "off": [], "half a beat off": []}
+    for seed in (1, 2, 3):
+        on = generate_dance(shipped, 16.0, seed, seg, fps=FPS, beats=beats)
+        off = generate_dance(shipped, 16.0, seed, seg, fps=FPS, beats=beats, beat_sync=False)
+        shares["on"].append(on_beat_share(motion_beats(on.poses, FPS), truth, FPS))
+        shares["off"].append(on_beat_share(motion_beats(off.poses, FPS), truth, FPS))
+        shares["half a beat off"].append(on_beat_share(motion_beats(on.poses, FPS), half_beat_shifted(truth), FPS))
+        np.testing.assert_allclose(on.beats, beats.beat_times)
+    share = {k: float(np.mean(v)) for k, v in shares.items()}
+    assert share["on"] >= 0.5 and share["on"] > share["off"] + 0.2
+    assert share["half a beat off"] < 0.3
 
 
 def test_tempo_change_mid_song():

@@ -12,12 +12,15 @@ from support import paper_layout_dataset, tiny_data
 from core.errors import DanceError
 from core.skeleton import JOINT_INDEX
 from core.train.gan import (
+    ANCHOR_LEG_JOINTS,
+    BODY_BONES,
     EXCURSION_JOINTS,
     ORIENTATION_BONES,
     GanTrainer,
     balanced_indices,
     band_shares,
     body_mismatch,
+    body_term_spans,
     bone_statistics,
     contact_mismatch,
     excursion_mismatch,
@@ -518,6 +521,11 @@ def test_body_term_sees_a_heel_folded_under_the_toe_that_keeps_both_foot_bones()
     assert torch.allclose(bone_statistics(torch, folded), bone_statistics(torch, real), atol=1e-4)  # the tree's bones
     term_real, term_folded = (body_mismatch(torch, w, labels, quantiles).item() for w in (real, folded))
     assert term_folded > 0.03 and term_folded > 5 * term_real
+    # where --anchor-legs-weight holds the legs, the body term leaves them to it and holds the rest
+    spans = body_term_spans({"anchor_legs_weight": 300.0})
+    assert (8, 1) in spans and (3, 2) in spans and (10, 9) not in spans and (21, 19) not in spans
+    quantiles = style_bone_quantiles(torch, windows, styles, 3, spans=spans)
+    assert body_mismatch(torch, folded, labels, quantiles, spans).item() < 1e-3 + 2 * term_real
 
 
 def test_training_with_the_novelty_term_reports_it_and_needs_the_trials():
@@ -684,6 +692,7 @@ def test_default_training_has_no_filter_and_no_motion_term():
 @pytest.mark.parametrize("option", ["--jerk-weight", "--spectrum-weight", "--motion-weight", "--spread-weight",
                                     "--kinetic-weight", "--contact-weight", "--novelty-weight",
                                     "--body-weight", "--orientation-weight", "--rigidity-weight", "--part-mix",
+                                    "--excursion-weight", "--anchor-legs-weight", "--anchor-bones-weight",
                                     "--discriminator-only-until", "--learning-rate", "--tune-learning-rate"])
 def test_negative_loss_weight_is_one_clear_line(tmp_path, option):
     cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
@@ -852,6 +861,47 @@ def test_the_anchor_can_also_hold_the_other_styles_limb_orientations():
     plain = GanTrainer(windows, styles, ["a", "b", "c"], _anchored_config(100.0))
     plain.load_state(parent.state(), generator_optimiser=False)
     assert "anchor_orientation" not in plain.step(*batch)
+
+
+def test_the_anchor_can_hold_the_tuned_styles_legs_while_a_term_moves_its_arms():
+    windows, styles, parent, before = _parent_and_its_dances()
+    legs, upper = list(ANCHOR_LEG_JOINTS), list(EXCURSION_JOINTS)
+    drift = {}
+    for weight in (0.0, 300.0):
+        tuned = GanTrainer(windows, styles, ["a", "b", "c"], dict(_anchored_config(100.0), excursion_weight=50.0,
+                                                                   anchor_legs_weight=weight))
+        tuned.load_state(parent.state(), generator_optimiser=False)
+        tuned.G.eval()
+        first = tuned.step(*next(iter(tuned.epoch_batches(tuned.epoch))))
+        assert ("anchor_legs" in first) == (weight > 0) and first.get("anchor_legs", 0.0) == 0.0  # start = anchor
+        for _ in range(2):
+            tuned.train_epoch()
+        after = _generated(tuned, 1)
+        centred = [d[:, :, upper] - d[:, :, 8:9] for d in (after, before[1])]  # the arms about the mid-hip
+        drift[weight] = np.abs(after[:, :, legs] - before[1][:, :, legs]).mean(), np.abs(centred[0] - centred[1]).mean()
+    (free_legs, free_arms), (held_legs, held_arms) = drift[0.0], drift[300.0]
+    assert held_legs < 0.6 * free_legs  # the tuned style's legs stay nearer where they started
+    assert held_arms / held_legs > 1.15 * free_arms / free_legs  # while the excursion term moves its arms
+
+
+def test_the_anchor_can_hold_the_tuned_styles_bone_lengths():
+    windows, styles, parent, before = _parent_and_its_dances()
+    lengths = lambda clips: bone_statistics(torch, torch.from_numpy(clips), BODY_BONES).numpy()
+    drift = {}
+    for weight in (0.0, 300.0):
+        tuned = GanTrainer(windows, styles, ["a", "b", "c"], dict(_anchored_config(100.0), excursion_weight=50.0,
+                                                                   anchor_bones_weight=weight))
+        tuned.load_state(parent.state(), generator_optimiser=False)
+        tuned.G.eval()
+        first = tuned.step(*next(iter(tuned.epoch_batches(tuned.epoch))))
+        assert ("anchor_bones" in first) == (weight > 0) and first.get("anchor_bones", 0.0) == 0.0  # start = anchor
+        for _ in range(2):
+            tuned.train_epoch()
+        after = _generated(tuned, 1)
+        drift[weight] = np.abs(lengths(after) - lengths(before[1])).mean(), np.abs(after - before[1]).mean()
+    (free_bones, free_joints), (held_bones, held_joints) = drift[0.0], drift[300.0]
+    assert held_bones < 0.6 * free_bones  # the tuned style's bones keep their lengths
+    assert held_joints > 0.3 * free_joints  # while its joints still move
 
 
 def test_a_resumed_tune_goes_on_at_its_tune_learning_rate():
