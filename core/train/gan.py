@@ -1559,13 +1559,12 @@ def run(args):
     if args.anchor_weight < 0 or (args.anchor_weight > 0 and not args.tune_style):
         raise DanceError(f"--anchor-weight holds the other styles while one is tuned: give it with --tune-style "
                          f"STYLE and a positive weight (0 = off), got {args.anchor_weight}")
-    if args.anchor_orientation_weight < 0 or (args.anchor_orientation_weight > 0 and not args.anchor_weight > 0):
-        raise DanceError(f"--anchor-orientation-weight adds to the anchor of an anchored tune: give it with "
-                         f"--anchor-weight W and a positive weight (0 = off), got {args.anchor_orientation_weight}")
-    for option, weight, what in (("--anchor-legs-weight", args.anchor_legs_weight, "legs"),
-                                 ("--anchor-bones-weight", args.anchor_bones_weight, "bone lengths")):
+    for option, weight, what in (
+            ("--anchor-orientation-weight", args.anchor_orientation_weight, "the other styles' limb orientations"),
+            ("--anchor-legs-weight", args.anchor_legs_weight, "the tuned style's legs"),
+            ("--anchor-bones-weight", args.anchor_bones_weight, "the tuned style's bone lengths")):
         if weight < 0 or (weight > 0 and not args.anchor_weight > 0):
-            raise DanceError(f"{option} holds the tuned style's {what} in an anchored tune: give it with "
+            raise DanceError(f"{option} holds {what} in an anchored tune, on top of its anchor: give it with "
                              f"--anchor-weight W and a positive weight (0 = off), got {weight}")
     if args.anchor_from and not (args.anchor_weight > 0 and (args.init_from or args.resume)):
         raise DanceError("--anchor-from is the generator an anchored tune holds the other styles to: give it with "
