@@ -929,9 +929,9 @@ class GanTrainer:
             self.motion_reference = tuple(r.to(self.device) for r in style_motion_reference(
                 torch, self.windows, self.styles, len(style_names)))
         self.spread_reference = self._style_reference("spread_weight", style_speed_quantiles)
-        body_spans = body_term_spans(self.config)
+        self.body_spans = body_term_spans(self.config)
         self.body_reference = self._style_reference(
-            "body_weight", lambda *data: style_bone_quantiles(*data, spans=body_spans))
+            "body_weight", lambda *data: style_bone_quantiles(*data, spans=self.body_spans))
         fps = config.get("fps", 24.0)
         self.kinetic_reference = self._style_reference(
             "kinetic_weight", lambda *data: style_kinetic_quantiles(*data, fps))
@@ -977,7 +977,6 @@ class GanTrainer:
         """[(loss name, weight, term(fake, real, clip styles))]: the extra generator losses
         switched on (weight > 0; their references exist then), in the order they are added."""
         torch, fps = self.torch, self.config.get("fps", 24.0)
-        body_spans = body_term_spans(self.config)
         terms = (
             ("jerk", "jerk_weight", lambda fake, real, styles: jerk_mismatch(torch, fake, real)),
             ("spectrum", "spectrum_weight",
@@ -991,7 +990,7 @@ class GanTrainer:
             ("contact", "contact_weight",
              lambda fake, real, styles: contact_mismatch(torch, fake, styles, self.contact_reference, fps)),
             ("body", "body_weight",
-             lambda fake, real, styles: body_mismatch(torch, fake, styles, self.body_reference, body_spans)),
+             lambda fake, real, styles: body_mismatch(torch, fake, styles, self.body_reference, self.body_spans)),
             ("novelty", "novelty_weight",
              lambda fake, real, styles: novelty_shortfall(torch, fake, styles, *self.novelty_reference)),
             ("orientation", "orientation_weight",

@@ -863,42 +863,40 @@ def test_the_anchor_can_also_hold_the_other_styles_limb_orientations():
     assert "anchor_orientation" not in plain.step(*batch)
 
 
-def test_the_anchor_can_hold_the_tuned_styles_legs_while_a_term_moves_its_arms():
+def _tuned_with_a_hold(hold, weights=(0.0, 300.0)):
+    """{weight: (the parent's dance of the tuned style b, its dance after two epochs)} of anchored tunes
+    with the excursion term moving b's arms and `hold` ("anchor_legs" or "anchor_bones") at each weight;
+    the hold's first loss is 0 where it is on (the start is the anchor) and absent where it is off."""
     windows, styles, parent, before = _parent_and_its_dances()
-    legs, upper = list(ANCHOR_LEG_JOINTS), list(EXCURSION_JOINTS)
-    drift = {}
-    for weight in (0.0, 300.0):
+    dances = {}
+    for weight in weights:
         tuned = GanTrainer(windows, styles, ["a", "b", "c"], dict(_anchored_config(100.0), excursion_weight=50.0,
-                                                                   anchor_legs_weight=weight))
+                                                                   **{hold + "_weight": weight}))
         tuned.load_state(parent.state(), generator_optimiser=False)
         tuned.G.eval()
         first = tuned.step(*next(iter(tuned.epoch_batches(tuned.epoch))))
-        assert ("anchor_legs" in first) == (weight > 0) and first.get("anchor_legs", 0.0) == 0.0  # start = anchor
+        assert (hold in first) == (weight > 0) and first.get(hold, 0.0) == 0.0
         for _ in range(2):
             tuned.train_epoch()
-        after = _generated(tuned, 1)
-        centred = [d[:, :, upper] - d[:, :, 8:9] for d in (after, before[1])]  # the arms about the mid-hip
-        drift[weight] = np.abs(after[:, :, legs] - before[1][:, :, legs]).mean(), np.abs(centred[0] - centred[1]).mean()
+        dances[weight] = before[1], _generated(tuned, 1)
+    return dances
+
+
+def test_the_anchor_can_hold_the_tuned_styles_legs_while_a_term_moves_its_arms():
+    legs, arms = list(ANCHOR_LEG_JOINTS), list(EXCURSION_JOINTS)
+    drift = {}
+    for weight, (before, after) in _tuned_with_a_hold("anchor_legs").items():
+        centred = [d[:, :, arms] - d[:, :, 8:9] for d in (after, before)]  # the arms about the mid-hip
+        drift[weight] = np.abs(after[:, :, legs] - before[:, :, legs]).mean(), np.abs(centred[0] - centred[1]).mean()
     (free_legs, free_arms), (held_legs, held_arms) = drift[0.0], drift[300.0]
     assert held_legs < 0.6 * free_legs  # the tuned style's legs stay nearer where they started
     assert held_arms / held_legs > 1.15 * free_arms / free_legs  # while the excursion term moves its arms
 
 
 def test_the_anchor_can_hold_the_tuned_styles_bone_lengths():
-    windows, styles, parent, before = _parent_and_its_dances()
     lengths = lambda clips: bone_statistics(torch, torch.from_numpy(clips), BODY_BONES).numpy()
-    drift = {}
-    for weight in (0.0, 300.0):
-        tuned = GanTrainer(windows, styles, ["a", "b", "c"], dict(_anchored_config(100.0), excursion_weight=50.0,
-                                                                   anchor_bones_weight=weight))
-        tuned.load_state(parent.state(), generator_optimiser=False)
-        tuned.G.eval()
-        first = tuned.step(*next(iter(tuned.epoch_batches(tuned.epoch))))
-        assert ("anchor_bones" in first) == (weight > 0) and first.get("anchor_bones", 0.0) == 0.0  # start = anchor
-        for _ in range(2):
-            tuned.train_epoch()
-        after = _generated(tuned, 1)
-        drift[weight] = np.abs(lengths(after) - lengths(before[1])).mean(), np.abs(after - before[1]).mean()
+    drift = {weight: (np.abs(lengths(after) - lengths(before)).mean(), np.abs(after - before).mean())
+             for weight, (before, after) in _tuned_with_a_hold("anchor_bones").items()}
     (free_bones, free_joints), (held_bones, held_joints) = drift[0.0], drift[300.0]
     assert held_bones < 0.6 * free_bones  # the tuned style's bones keep their lengths
     assert held_joints > 0.3 * free_joints  # while its joints still move
