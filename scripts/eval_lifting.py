@@ -54,7 +54,7 @@ EVAL_VIEWS = {
     "ortho": ("orthographic", 0.0, 0.0, 10.0),
 }
 METRICS = ("mpjpe_mm", "mpjpe_scaled_mm", "pa_mpjpe_mm", "wrong_depth_order", "flips_per_s", "bone_cv",
-           "planted_speed", "foot_skating", "yaw_error_deg", "yaw_jitter_deg")
+           "planted_speed", "foot_skating", "yaw_error_deg", "yaw_jitter_deg", "foot_pitch_deg")
 
 
 def eval_view(name, joints):
@@ -86,6 +86,7 @@ def measure(pred, truth, fps, planted):
         "foot_skating": foot_skating_3d(pred, fps)["ratio"],
         "yaw_error_deg": quality.yaw_error(pred, truth),
         "yaw_jitter_deg": quality.yaw_jitter(pred),
+        "foot_pitch_deg": float(np.median(quality.foot_pitch(pred))),
     }
 
 
@@ -93,7 +94,7 @@ def truth_measures(truth, fps, planted):
     return {"planted_speed": quality.planted_foot_speed(truth, planted, fps),
             "foot_skating": foot_skating_3d(truth, fps, ground="auto")["ratio"],
             "yaw_jitter_deg": quality.yaw_jitter(truth), "flips_per_s": quality.depth_flips_per_second(truth, fps),
-            "bone_cv": bone_length_cv(truth)}
+            "bone_cv": bone_length_cv(truth), "foot_pitch_deg": float(np.median(quality.foot_pitch(truth)))}
 
 
 def pooled(rows, keys):
@@ -147,7 +148,8 @@ def evaluate_mocap(args, options):
         sel = [r for r in rows if group in ("all", r["style"])]
         summary[group] = {"frames": int(sum(r["frames"] for r in sel)),
                           "truth": pooled([{**r["truth"], "frames": r["frames"], "planted": r["planted"]} for r in sel],
-                                          ("planted_speed", "foot_skating", "yaw_jitter_deg", "flips_per_s", "bone_cv"))}
+                                          ("planted_speed", "foot_skating", "yaw_jitter_deg", "flips_per_s", "bone_cv",
+                                           "foot_pitch_deg"))}
         for m in methods:
             summary[group][m] = pooled([{**r[m], "frames": r["frames"], "planted": r["planted"]} for r in sel], METRICS)
     frames = sum(r["frames"] for r in rows)
@@ -157,7 +159,7 @@ def evaluate_mocap(args, options):
 
 def print_summary(summary, methods):
     header = ("group", "method", "MPJPE", "scaled", "PA-MPJPE", "wrong order", "flips/s", "bone CV",
-              "planted foot speed", "foot skate", "yaw err", "yaw jitter")
+              "planted foot speed", "foot skate", "yaw err", "yaw jitter", "foot pitch")
     print("\n| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
     for group, s in summary.items():
@@ -166,10 +168,11 @@ def print_summary(summary, methods):
             print(f"| {group} ({s['frames']} fr) | {m} | {r['mpjpe_mm']:.1f} | {r['mpjpe_scaled_mm']:.1f} | "
                   f"{r['pa_mpjpe_mm']:.1f} | {100 * r['wrong_depth_order']:.1f} % | {r['flips_per_s']:.4f} | "
                   f"{r['bone_cv']:.1e} | {r['planted_speed']:.3f} | {r['foot_skating']:.3f} | {r['yaw_error_deg']:.1f} | "
-                  f"{r['yaw_jitter_deg']:.2f} |")
+                  f"{r['yaw_jitter_deg']:.2f} | {r['foot_pitch_deg']:.1f} |")
         t = s["truth"]
         print(f"| {group} | mocap | - | - | - | - | {t['flips_per_s']:.4f} | {t['bone_cv']:.1e} | "
-              f"{t['planted_speed']:.3f} | {t['foot_skating']:.3f} | - | {t['yaw_jitter_deg']:.2f} |")
+              f"{t['planted_speed']:.3f} | {t['foot_skating']:.3f} | - | {t['yaw_jitter_deg']:.2f} | "
+              f"{t['foot_pitch_deg']:.1f} |")
 
 
 def evaluate_dance(path, methods, options, weights):
@@ -190,6 +193,7 @@ def evaluate_dance(path, methods, options, weights):
             "yaw_jitter_deg": quality.yaw_jitter(lifted.joints),
             "flips_per_s": quality.depth_flips_per_second(lifted.joints, fps),
             "bone_cv": bone_length_cv(lifted.joints),
+            "foot_pitch_deg": float(np.median(quality.foot_pitch(lifted.joints))),
             "seconds": round(took, 3),
         }
         out[m]["joints"] = lifted.joints
@@ -206,7 +210,8 @@ def print_dance(result, methods):
         print(f"  {m:9s}: torso yaw 5/25/50/75/95 % {r['yaw_percentiles_deg']} deg, faces the camera "
               f"{100 * r['facing_camera']:.0f} % (within 60 deg {100 * r['within_60_deg']:.0f} %), agrees with the 2D "
               f"{100 * r['agrees_with_2d']:.1f} %, yaw jitter {r['yaw_jitter_deg']:.2f} deg/frame, flips/s "
-              f"{r['flips_per_s']:.4f}, bone CV {r['bone_cv']:.1e}, finite {r['finite']}, {r['seconds']:.2f} s")
+              f"{r['flips_per_s']:.4f}, bone CV {r['bone_cv']:.1e}, feet {r['foot_pitch_deg']:.1f} deg below level "
+              f"(median), finite {r['finite']}, {r['seconds']:.2f} s")
 
 
 # ---------------------------------------------------------------- contact sheet

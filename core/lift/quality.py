@@ -102,3 +102,18 @@ def planted_foot_speed(joints, planted, fps):
         speeds.append(step[both])
     speeds = np.concatenate(speeds)
     return float(speeds.mean()) if len(speeds) else float("nan")
+
+
+def foot_pitch(joints):
+    """(T, 2) degrees each foot (columns left, right) points below the horizontal, from the
+    ankle to the midpoint of its toes (> 0: toes down). Lifted generated dances are scored
+    against real mocap lifted from the same view: a foot whose 2D ankle sits too high over its
+    toes lifts pointing down (heels up on a planted foot)."""
+    joints = np.asarray(joints, dtype=np.float64)
+    out = []
+    for side in "LR":
+        toes = 0.5 * (joints[:, J[side + "BigToe"]] + joints[:, J[side + "SmallToe"]])
+        foot = toes - joints[:, J[side + "Ankle"]]
+        sine = -foot[:, 2] / np.maximum(np.linalg.norm(foot, axis=-1), 1e-12)
+        out.append(np.degrees(np.arcsin(np.clip(sine, -1.0, 1.0))))
+    return np.stack(out, axis=1)

@@ -86,6 +86,16 @@ as "learning without forgetting" does. Batch norm stays frozen as in a tune, so 
 what ships. `--anchor-legs-weight W` holds the tuned style's own lower body the same way, so a
 term on its arms cannot buy them with faster legs; `--anchor-bones-weight W` holds its bones'
 2D lengths, so that term cannot buy them with longer forearms either.
+
+The feet term (`--feet-weight W`, not in the paper): the shipped generator's 2D ankles sit too
+high over its feet (shins 0.72-0.81 x real in ballet and salsa, heels 1.8-2.1 x as far below the
+ankle, the toes 1.3-2.0 x in pop and salsa), and lifted, its feet point 11-15 degrees further
+down than real ones on every style. W x the kinetic term's rank matching on each clip's log mean
+2D lengths of the shins, the foot bones and the heel-to-toe spans (FEET_TERM_SPANS), and how
+far each toe and heel hangs below its ankle (FEET_TERM_DROPS). With it,
+the legs' and bones' anchors leave the ankles and feet to it, and `--anchor-feet-weight W` holds
+the other styles' feet where the anchor's are and the tuned style's feet to the anchor's moves
+(alone, the feet term made salsa's feet bob and moved pop's heels through the shared weights).
 """
 
 import contextlib
@@ -124,7 +134,8 @@ SETTINGS_BEFORE_THEY_EXISTED = {"style_weight": 0.0, "judge_filter": "box4", "ju
                                 "excursion_weight": 0.0,
                                 "learning_rate": GENERATOR_LEARNING_RATE, "anchor_weight": 0.0,
                                 "anchor_from": None, "anchor_orientation_weight": 0.0,
-                                "anchor_legs_weight": 0.0, "anchor_bones_weight": 0.0}
+                                "anchor_legs_weight": 0.0, "anchor_bones_weight": 0.0, "feet_weight": 0.0,
+                                "anchor_feet_weight": 0.0}
 SPECTRUM_BAND_EDGES_HZ = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)  # lower edges; the last band runs to Nyquist
 SPECTRUM_FLOOR = 1e-3  # band shares below this count as this: real bands above 5 Hz hold ~0.002-0.04
 CHECKPOINT = "checkpoint.pt"
@@ -221,6 +232,13 @@ def add_train_parser(sub):
                    help="weight of an extra generator loss: the kinetic term's rank matching on how far each elbow "
                         "and wrist moves about the mid-hip between frames 2 s apart, against the style's real "
                         "quantiles (arms out of a held pose); 0 = off")
+    p.add_argument("--feet-weight", type=float, default=0.0,
+                   help="weight of an extra generator loss: the kinetic term's rank matching on each clip's 2D "
+                        "lengths of the shins, the foot bones and the heel-to-toe spans and how far each toe and "
+                        "heel hangs below its ankle, against the style's real quantiles (the ankle's height over "
+                        "the foot sets the lifted foot's pitch); with it "
+                        "--anchor-legs-weight and --anchor-bones-weight leave the ankles and feet to this term; "
+                        "0 = off")
     p.add_argument("--novelty-quantile", type=float, default=0.5,
                    help="the novelty term's margin per style: this quantile of the training windows' distances "
                         "to the nearest window of another trial (how far one real performance is from the rest)")
@@ -264,6 +282,11 @@ def add_train_parser(sub):
                         "so a term on where the arms go is not met by longer or shorter ones (the excursion term "
                         "alone gave salsa 2D forearms 1.34-1.44 x real); unlike --body-weight it asks for no "
                         "length the anchor does not already have; 0 = off")
+    p.add_argument("--anchor-feet-weight", type=float, default=0.0,
+                   help="with --anchor-weight: also hold every clip's ankles and feet to the anchor generator's clip "
+                        "from the same noise, the other styles' where they are and the tuned style's as they move "
+                        "from frame to frame: W x their mean L1, so --feet-weight reshapes the tuned style's feet "
+                        "without making them bob, or moving the other styles' feet; 0 = off")
     p.add_argument("--anchor-from", default=None, metavar="PATH",
                    help="with --anchor-weight and --init-from: hold the other styles to this generator's dances "
                         "(a checkpoint RUN/epochs/epN.pt, a run folder or an exported .npz of the same network) instead of the "
@@ -573,7 +596,8 @@ def body_term_spans(config):
     the leg bones held (1.41 with neither)."""
     if config.get("anchor_legs_weight", 0.0) <= 0:
         return BODY_TERM_SPANS
-    return tuple(span for span in BODY_TERM_SPANS if not set(span) <= set(ANCHOR_LEG_JOINTS))
+    held = set(anchored_leg_joints(config))
+    return tuple(span for span in BODY_TERM_SPANS if not set(span) <= held)
 
 
 def style_bone_quantiles(torch, windows, styles, num_styles, chunk=1024, spans=BODY_TERM_SPANS):
@@ -745,6 +769,68 @@ EXCURSION_JOINTS = tuple(JOINT_INDEX[n] for n in ("RElbow", "RWrist", "LElbow", 
 # What --anchor-legs-weight holds: the lower body, the path of the mid-hip with it.
 ANCHOR_LEG_JOINTS = (MID_HIP, *LIMBS["right_leg"], *LIMBS["left_leg"],
                      *(JOINT_INDEX[n] for n in ("LBigToe", "LSmallToe", "LHeel", "RBigToe", "RSmallToe", "RHeel")))
+
+
+# What --feet-weight holds, and the joints it moves: each ankle's height over its foot and the
+# foot's shape (in BONES a joint's bone runs to its parent: shin, heel, big toe, small toe).
+FEET_TERM_JOINTS = tuple(JOINT_INDEX[s + n] for s in "LR" for n in ("Ankle", "Heel", "BigToe", "SmallToe"))
+FEET_TERM_SPANS = tuple(bone for bone in BONES if bone[0] in FEET_TERM_JOINTS) + FOOT_SPANS
+# ... and how far each toe and heel hangs below its ankle in the picture: with the lengths alone a
+# tune brought salsa's heels up to the ankle and left its toes hanging (big toe 0.164 torso lengths
+# below the ankle, real 0.083), and its lifted feet still pointed 5 degrees further down than real
+FEET_TERM_DROPS = tuple((JOINT_INDEX[s + "Ankle"], JOINT_INDEX[s + n]) for s in "LR" for n in ("BigToe", "Heel"))
+
+
+def anchored_leg_joints(config):
+    """The joints --anchor-legs-weight holds: ANCHOR_LEG_JOINTS, less the ankles and feet when
+    --feet-weight moves them (one term holding them where the other pulls stalls both)."""
+    if config.get("feet_weight", 0.0) > 0:
+        return tuple(j for j in ANCHOR_LEG_JOINTS if j not in FEET_TERM_JOINTS)
+    return ANCHOR_LEG_JOINTS
+
+
+def anchored_bones(config):
+    """The spans --anchor-bones-weight holds: BODY_BONES, less FEET_TERM_SPANS with --feet-weight."""
+    if config.get("feet_weight", 0.0) > 0:
+        return tuple(bone for bone in BODY_BONES if bone not in FEET_TERM_SPANS)
+    return BODY_BONES
+
+
+def feet_hold(torch, fake, start, tuned):
+    """--anchor-feet-weight: the batch's mean over clips of how far each clip's ankles and feet
+    (FEET_TERM_JOINTS) are from the anchor's clip `start` from the same noise: for the other
+    styles' clips the mean L1 (summed over x, y) of their positions, for the tuned style's
+    (`tuned`, (B,) bool) that of their frame-to-frame moves, so the feet term reshapes the tuned
+    style's feet while they step, plant and lift as the anchor's do. Why: with the feet term
+    alone salsa's feet bobbed (its kinetic FID 1.18 -> 1.72 x floor) and pop's heels rose
+    through the shared weights (its planted-foot frames 742 -> 5-15), which the anchor's L1 over
+    all 25 joints hardly saw."""
+    feet = list(FEET_TERM_JOINTS)
+    ends, anchor = fake[:, :, feet], start[:, :, feet]
+    position = (ends - anchor).abs().sum(dim=-1).mean(dim=(1, 2))
+    motion = (ends.diff(dim=1) - anchor.diff(dim=1)).abs().sum(dim=-1).mean(dim=(1, 2))
+    return torch.where(tuned, motion, position).mean()
+
+
+def feet_statistics(torch, clips):
+    """(B, T, 25, 2) -> (B, len(FEET_TERM_SPANS) + len(FEET_TERM_DROPS)): each span's log mean 2D
+    length over the clip, and each toe's and heel's log mean height below its ankle (y up)."""
+    upper = torch.tensor([a for a, _ in FEET_TERM_DROPS], device=clips.device)
+    lower = torch.tensor([b for _, b in FEET_TERM_DROPS], device=clips.device)
+    drops = (clips[:, :, upper, 1] - clips[:, :, lower, 1]).abs().mean(dim=1)
+    return torch.cat([bone_statistics(torch, clips, FEET_TERM_SPANS), torch.log(drops + KINETIC_FLOOR)], dim=1)
+
+
+def style_feet_quantiles(torch, windows, styles, num_styles, chunk=1024):
+    """(num_styles, SPREAD_QUANTILES, features): per style, quantiles 0..1 of the real clips'
+    feet_statistics; a style without windows gets zeros."""
+    features = _per_clip(torch, windows, lambda clips: feet_statistics(torch, clips.double()), chunk)
+    return _style_quantiles(torch, features, styles, num_styles, fill=0.0)
+
+
+def feet_mismatch(torch, fake, styles, quantiles):
+    """The feet term (--feet-weight): the kinetic term's rank matching on feet_statistics."""
+    return _rank_mismatch(torch, feet_statistics(torch, fake), styles, quantiles, _log_gap)
 
 
 def excursion_lag(frames, fps):
@@ -947,6 +1033,8 @@ class GanTrainer:
         self.orientation_reference = self._style_reference("orientation_weight", style_orientation_quantiles)
         self.excursion_reference = self._style_reference(
             "excursion_weight", lambda *data: style_excursion_quantiles(*data, fps))
+        self.feet_reference = self._style_reference("feet_weight", style_feet_quantiles)
+        self.anchored_leg_joints, self.anchored_bones = anchored_leg_joints(self.config), anchored_bones(self.config)
         self.part_mixer = None
         if self.config["part_mix"] > 0:
             if groups is None:
@@ -999,6 +1087,8 @@ class GanTrainer:
              lambda fake, real, styles: rigidity_mismatch(torch, fake, styles, self.rigidity_reference)),
             ("excursion", "excursion_weight",
              lambda fake, real, styles: excursion_mismatch(torch, fake, styles, self.excursion_reference, fps)),
+            ("feet", "feet_weight",
+             lambda fake, real, styles: feet_mismatch(torch, fake, styles, self.feet_reference)),
         )
         return [(name, self.config[key], term) for name, key, term in terms if self.config[key] > 0]
 
@@ -1064,36 +1154,38 @@ class GanTrainer:
         for p in self.anchor.parameters():
             p.requires_grad_(False)
 
-    def anchor_shortfall(self, fake, noise, step_styles):
-        """The anchor terms: the mean L1 (summed over x, y) between generated clips and the
-        anchor generator's clips from the same noise and styles, and the mean L1 between their
-        limb-orientation histograms (None with --anchor-orientation-weight 0)."""
-        torch = self.torch
-        held = self.config["anchor_orientation_weight"] > 0
-        with torch.no_grad():
-            start = self.middle(self.anchor(noise, step_styles))
-            start_histograms = orientation_histograms(torch, start) if held else None
-        joints = (fake - start).abs().sum(dim=-1).mean()
-        if not held:
-            return joints, None
-        return joints, (orientation_histograms(torch, fake) - start_histograms).abs().sum(dim=1).mean()
+    def anchor_clips(self, noise, step_styles):
+        """The anchor generator's clips from the same noise and styles (no gradient), as the
+        holds compare them: one pass for the whole batch serves every hold."""
+        with self.torch.no_grad():
+            return self.middle(self.anchor(noise, step_styles))
 
-    def tuned_anchor_shortfall(self, fake, noise, step_styles):
-        """The anchor's holds on the tuned style's own clips: {loss name: value} for
-        --anchor-legs-weight (the mean L1, summed over x, y, between its lower-body joints,
-        ANCHOR_LEG_JOINTS, and the anchor generator's from the same noise) and
-        --anchor-bones-weight (the mean L1 between each BODY_BONES span's log mean 2D length
-        over the clip and the anchor's clip's), for those switched on."""
+    def anchor_shortfall(self, fake, start):
+        """The anchor's holds on the other styles' clips `fake` against the anchor's `start`:
+        {loss name: value} with "anchor" (the mean L1, summed over x, y, between the joints),
+        "anchor_orientation" (the mean L1 between their limb-orientation histograms, with
+        --anchor-orientation-weight)."""
         torch = self.torch
-        with torch.no_grad():
-            start = self.middle(self.anchor(noise, step_styles))
+        out = {"anchor": (fake - start).abs().sum(dim=-1).mean()}
+        if self.config["anchor_orientation_weight"] > 0:
+            out["anchor_orientation"] = (orientation_histograms(torch, fake)
+                                         - orientation_histograms(torch, start)).abs().sum(dim=1).mean()
+        return out
+
+    def tuned_anchor_shortfall(self, fake, start):
+        """The anchor's holds on the tuned style's own clips `fake` against the anchor's `start`:
+        {loss name: value} for --anchor-legs-weight (the mean L1, summed over x, y, between its
+        lower-body joints, anchored_leg_joints), --anchor-bones-weight (the mean L1 between each
+        anchored_bones span's log mean 2D length over the clip and the anchor's clip's), for
+        those switched on."""
+        torch = self.torch
         out = {}
         if self.config["anchor_legs_weight"] > 0:
-            legs = list(ANCHOR_LEG_JOINTS)
+            legs = list(self.anchored_leg_joints)
             out["anchor_legs"] = (fake[:, :, legs] - start[:, :, legs]).abs().sum(dim=-1).mean()
         if self.config["anchor_bones_weight"] > 0:
-            out["anchor_bones"] = (bone_statistics(torch, fake, BODY_BONES)
-                                   - bone_statistics(torch, start, BODY_BONES)).abs().mean()
+            out["anchor_bones"] = (bone_statistics(torch, fake, self.anchored_bones)
+                                   - bone_statistics(torch, start, self.anchored_bones)).abs().mean()
         return out
 
     # -- state ---------------------------------------------------------------
@@ -1295,17 +1387,15 @@ class GanTrainer:
         g_loss = 0.0
         if self.anchor is not None:  # the other styles' clips answer to the anchor alone
             tuned = frame_styles[:, 0] == self.tuned_style
-            if (~tuned).any():
-                joints, orientation = self.anchor_shortfall(fake[~tuned], noise[~tuned], step_styles[~tuned])
-                losses["anchor"] = joints.item()
-                g_loss = self.config["anchor_weight"] * joints
-                if orientation is not None:
-                    losses["anchor_orientation"] = orientation.item()
-                    g_loss = g_loss + self.config["anchor_orientation_weight"] * orientation
-            if tuned.any() and (self.config["anchor_legs_weight"] > 0 or self.config["anchor_bones_weight"] > 0):
-                for name, value in self.tuned_anchor_shortfall(fake[tuned], noise[tuned], step_styles[tuned]).items():
-                    losses[name] = value.item()
-                    g_loss = g_loss + self.config[name + "_weight"] * value
+            start = self.anchor_clips(noise, step_styles)
+            holds = self.anchor_shortfall(fake[~tuned], start[~tuned]) if (~tuned).any() else {}
+            if tuned.any():
+                holds.update(self.tuned_anchor_shortfall(fake[tuned], start[tuned]))
+            if self.config["anchor_feet_weight"] > 0:
+                holds["anchor_feet"] = feet_hold(torch, fake, start, tuned)
+            for name, value in holds.items():
+                losses[name] = value.item()
+                g_loss = g_loss + self.config[name + "_weight"] * value
             fake, real, frame_styles = fake[tuned], real[tuned], frame_styles[tuned]
             b = fake.shape[0]
         if b:  # (an anchored step may draw no clip of the tuned style)
@@ -1532,7 +1622,7 @@ def run(args):
                            ("--contact-weight", args.contact_weight), ("--novelty-weight", args.novelty_weight),
                            ("--body-weight", args.body_weight), ("--orientation-weight", args.orientation_weight),
                            ("--rigidity-weight", args.rigidity_weight),
-                           ("--excursion-weight", args.excursion_weight)):
+                           ("--excursion-weight", args.excursion_weight), ("--feet-weight", args.feet_weight)):
         if weight < 0:
             raise DanceError(f"{option} must be 0 (off) or positive, got {weight}")
     if args.judge_mode != "frozen" and args.style_weight <= 0:
@@ -1561,7 +1651,8 @@ def run(args):
     for option, weight, what in (
             ("--anchor-orientation-weight", args.anchor_orientation_weight, "the other styles' limb orientations"),
             ("--anchor-legs-weight", args.anchor_legs_weight, "the tuned style's legs"),
-            ("--anchor-bones-weight", args.anchor_bones_weight, "the tuned style's bone lengths")):
+            ("--anchor-bones-weight", args.anchor_bones_weight, "the tuned style's bone lengths"),
+            ("--anchor-feet-weight", args.anchor_feet_weight, "every style's feet")):
         if weight < 0 or (weight > 0 and not args.anchor_weight > 0):
             raise DanceError(f"{option} holds {what} in an anchored tune, on top of its anchor: give it with "
                              f"--anchor-weight W and a positive weight (0 = off), got {weight}")
@@ -1608,6 +1699,8 @@ def run(args):
         "anchor_orientation_weight": args.anchor_orientation_weight,
         "anchor_legs_weight": args.anchor_legs_weight,
         "anchor_bones_weight": args.anchor_bones_weight,
+        "feet_weight": args.feet_weight,
+        "anchor_feet_weight": args.anchor_feet_weight,
     }
     if torch.cuda.is_available():
         local = int(os.environ.get("LOCAL_RANK", "0"))

@@ -15,15 +15,22 @@ from core.train.gan import (
     ANCHOR_LEG_JOINTS,
     BODY_BONES,
     EXCURSION_JOINTS,
+    FEET_TERM_JOINTS,
+    FEET_TERM_SPANS,
     ORIENTATION_BONES,
     GanTrainer,
     balanced_indices,
     band_shares,
     body_mismatch,
+    anchored_bones,
+    anchored_leg_joints,
     body_term_spans,
     bone_statistics,
     contact_mismatch,
     excursion_mismatch,
+    feet_hold,
+    feet_mismatch,
+    feet_statistics,
     foot_slide,
     jerk_mismatch,
     jerk_power,
@@ -44,6 +51,7 @@ from core.train.gan import (
     speed_spread_mismatch,
     style_speed_quantiles,
     style_bone_quantiles,
+    style_feet_quantiles,
     style_contact_shares,
     style_excursion_quantiles,
     style_kinetic_quantiles,
@@ -528,6 +536,69 @@ def test_body_term_sees_a_heel_folded_under_the_toe_that_keeps_both_foot_bones()
     assert body_mismatch(torch, folded, labels, quantiles, spans).item() < 1e-3 + 2 * term_real
 
 
+def test_feet_term_sees_ankles_raised_over_their_feet_and_takes_them_from_the_legs_anchor():
+    windows, styles = tiny_data(count=24)
+    for ankle, heel, toe in ((11, 24, 22), (14, 21, 19)):
+        windows[:, :, heel] = windows[:, :, ankle] + [-0.05, -0.07]
+        windows[:, :, toe] = windows[:, :, ankle] + [0.12, -0.08]
+    quantiles = style_feet_quantiles(torch, windows, styles, 3)
+    labels = torch.from_numpy(styles)
+    raised = windows.copy()  # the shipped generator's fault: each ankle 0.1 up its shin, the feet where they were
+    for knee, ankle in ((10, 11), (13, 14)):
+        shin = raised[:, :, ankle] - raised[:, :, knee]
+        raised[:, :, ankle] -= 0.1 * shin / np.linalg.norm(shin, axis=-1, keepdims=True)
+    term_real, term_raised = (feet_mismatch(torch, torch.from_numpy(w), labels, quantiles).item()
+                              for w in (windows, raised))
+    assert term_raised > 0.05 and term_raised > 5 * term_real
+    hanging = windows.copy()  # each toe turned about its ankle to hang straight down: its bone's length kept
+    for ankle, toe in ((11, 22), (14, 19)):
+        hanging[:, :, toe] = hanging[:, :, ankle] - [0.0, np.hypot(0.12, 0.08)]
+    drops = feet_statistics(torch, torch.from_numpy(hanging)) - feet_statistics(torch, torch.from_numpy(windows))
+    assert np.log(1.5) < drops[:, len(FEET_TERM_SPANS)].min() and drops[:, len(FEET_TERM_SPANS) + 2].min() > np.log(1.5)
+    # with the term on, the legs' and bones' anchors hold the hips and knees and leave it the ankles and feet
+    config = {"anchor_legs_weight": 300.0, "anchor_bones_weight": 300.0, "feet_weight": 100.0}
+    legs = anchored_leg_joints(config)
+    assert set(legs) == set(ANCHOR_LEG_JOINTS) - set(FEET_TERM_JOINTS) and 10 in legs and 11 not in legs
+    assert not set(anchored_bones(config)) & set(FEET_TERM_SPANS) and (10, 9) in anchored_bones(config)
+    assert set(anchored_leg_joints({"anchor_legs_weight": 300.0})) == set(ANCHOR_LEG_JOINTS)
+    assert (11, 10) in body_term_spans(config) and (11, 10) not in body_term_spans({"anchor_legs_weight": 300.0})
+
+
+def test_feet_hold_keeps_the_other_styles_feet_in_place_and_the_tuned_styles_moving_as_the_anchors():
+    windows, _ = tiny_data(count=4)
+    start = torch.from_numpy(windows)
+    feet = list(FEET_TERM_JOINTS)
+    shifted, bobbing = start.clone(), start.clone()
+    shifted[:, :, feet] += torch.tensor([0.0, 0.05])  # the same feet, reshaped: 0.05 lower all clip long
+    bobbing[:, 1::2, feet] += torch.tensor([0.0, 0.05])  # up and down every other frame
+    other, tuned = torch.zeros(4, dtype=torch.bool), torch.ones(4, dtype=torch.bool)
+    assert feet_hold(torch, start, start, other).item() == 0.0
+    assert feet_hold(torch, shifted, start, other).item() == pytest.approx(0.05, rel=1e-4)  # other styles: where
+    assert feet_hold(torch, shifted, start, tuned).item() < 1e-6  # the tuned style: only how they move
+    assert feet_hold(torch, bobbing, start, tuned).item() == pytest.approx(0.05, rel=1e-4)
+    mixed = torch.tensor([True, False, True, False])
+    assert feet_hold(torch, shifted, start, mixed).item() == pytest.approx(0.025, rel=1e-4)  # a mean over clips
+
+
+def test_an_anchored_tune_with_the_feet_term_brings_the_tuned_styles_feet_towards_real_ones():
+    windows, styles, parent, _ = _parent_and_its_dances()
+    before = _generated(parent, 1, count=32)
+    labels = torch.full((32,), 1, dtype=torch.long)
+    quantiles = style_feet_quantiles(torch, windows, styles, 3)
+    gap = lambda clips: feet_mismatch(torch, torch.from_numpy(clips), labels, quantiles).item()  # noqa: E731
+    after = {}
+    for weight in (0.0, 300.0):
+        config = dict(_anchored_config(100.0), anchor_legs_weight=300.0, feet_weight=weight)
+        tuned = GanTrainer(windows, styles, ["a", "b", "c"], config)
+        tuned.load_state(parent.state(), generator_optimiser=False)
+        losses = tuned.train_epoch()
+        assert ("feet" in losses) == (weight > 0)
+        tuned.train_epoch()
+        after[weight] = _generated(tuned, 1, count=32)
+    # two epochs on the tiny data: 4.63 at the start, 4.67 without the term, 3.84 with it
+    assert gap(after[300.0]) < 0.9 * gap(before) and gap(after[300.0]) < 0.9 * gap(after[0.0])
+
+
 def test_training_with_the_novelty_term_reports_it_and_needs_the_trials():
     torch.set_num_threads(1)
     windows, styles = tiny_data(count=24)
@@ -693,6 +764,7 @@ def test_default_training_has_no_filter_and_no_motion_term():
                                     "--kinetic-weight", "--contact-weight", "--novelty-weight",
                                     "--body-weight", "--orientation-weight", "--rigidity-weight", "--part-mix",
                                     "--excursion-weight", "--anchor-legs-weight", "--anchor-bones-weight",
+                                    "--feet-weight", "--anchor-feet-weight",
                                     "--discriminator-only-until", "--learning-rate", "--tune-learning-rate"])
 def test_negative_loss_weight_is_one_clear_line(tmp_path, option):
     cmd = [sys.executable, "-m", "core", "train", "gan", "--data", str(tmp_path), "--out", str(tmp_path / "run"),
@@ -867,7 +939,8 @@ def _tuned_with_a_hold(hold, weights=(0.0, 300.0)):
     """{weight: (the parent's dance of the tuned style b, its dance after two epochs)} of anchored tunes
     with the excursion term moving b's arms and `hold` ("anchor_legs" or "anchor_bones") at each weight;
     the hold's first loss is 0 where it is on (the start is the anchor) and absent where it is off."""
-    windows, styles, parent, before = _parent_and_its_dances()
+    windows, styles, parent, _ = _parent_and_its_dances()
+    before = _generated(parent, 1, count=32)  # 4 clips were too few: on another machine the holds read 0.70 x free
     dances = {}
     for weight in weights:
         tuned = GanTrainer(windows, styles, ["a", "b", "c"], dict(_anchored_config(100.0), excursion_weight=50.0,
@@ -878,7 +951,7 @@ def _tuned_with_a_hold(hold, weights=(0.0, 300.0)):
         assert (hold in first) == (weight > 0) and first.get(hold, 0.0) == 0.0
         for _ in range(2):
             tuned.train_epoch()
-        dances[weight] = before[1], _generated(tuned, 1)
+        dances[weight] = before, _generated(tuned, 1, count=32)
     return dances
 
 
