@@ -554,7 +554,8 @@ def test_feet_term_sees_ankles_raised_over_their_feet_and_takes_them_from_the_le
     for ankle, toe in ((11, 22), (14, 19)):
         hanging[:, :, toe] = hanging[:, :, ankle] - [0.0, np.hypot(0.12, 0.08)]
     drops = feet_statistics(torch, torch.from_numpy(hanging)) - feet_statistics(torch, torch.from_numpy(windows))
-    assert np.log(1.5) < drops[:, len(FEET_TERM_SPANS)].min() and drops[:, len(FEET_TERM_SPANS) + 2].min() > np.log(1.5)
+    toes = [len(FEET_TERM_SPANS), len(FEET_TERM_SPANS) + 2]  # the big toes' drops (left, right)
+    assert drops[:, toes].min() > np.log(1.5)
     # with the term on, the legs' and bones' anchors hold the hips and knees and leave it the ankles and feet
     config = {"anchor_legs_weight": 300.0, "anchor_bones_weight": 300.0, "feet_weight": 100.0}
     legs = anchored_leg_joints(config)
