@@ -170,3 +170,58 @@ def test_lifting_error_compares_in_the_frontal_cameras_frame():
     scores = [lifting_error(frontal_windows(w), w, np.zeros(3, int), ["wave"], FPS)["all"] for w in (facing, turned)]
     for key in ("mpjpe_m", "pa_mpjpe_m", "depth_flip_rate"):
         assert scores[1][key] == pytest.approx(scores[0][key], abs=1e-6)
+
+
+def test_compare_finds_swapped_styles_further_from_real_and_a_file_no_further_than_itself(setup, capsys):
+    """Two evaluations of the same real data, compared repeat by repeat: a candidate whose
+    'wave' dances are really sway motion is measurably further from real on wave's GAN-test
+    (a classifier of real motion calls them sway); the baseline against itself differs by
+    exactly nothing."""
+    swapped = setup / "generated_swapped"
+    swapped.mkdir(exist_ok=True)
+    for path in sorted((setup / "generated").glob("*.npz")):
+        with np.load(path) as f:
+            data = {k: f[k] for k in f.files}
+        if "__wave_" in path.name:
+            with np.load(str(path).replace("__wave_", "__sway_")) as f:
+                data["poses"] = f["poses"]
+        np.savez(swapped / path.name, **data)
+    folders = {}
+    for name, generated in (("base", "generated"), ("swapped", "generated_swapped")):
+        folders[name] = setup / f"report_{name}"
+        code = main(["evaluate", "--real", str(setup / "real.npz"), "--generated", str(setup / generated),
+                     "--out", str(folders[name]), "--repeats", "3", "--epochs", "3"])
+        assert code == 0, capsys.readouterr().err
+    capsys.readouterr()
+    assert main(["compare", str(folders["swapped"]), str(folders["base"]), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    wave = result["learned"]["wave"]["gan_test"]
+    assert wave["n"] == 3 and wave["verdict"] == "further from real", wave
+    assert wave["candidate"] < 0.5 < wave["baseline"], wave
+    assert main(["compare", str(folders["base"]), str(folders["base"]), "--styles", "sway"]) == 0
+    table = capsys.readouterr().out
+    assert "| sway | fid |" in table and "+0.000 +- 0.000 | no measurable difference |" in table
+    assert "| wave |" not in table
+
+
+def test_compare_refuses_what_it_cannot_pair(setup, tmp_path, capsys):
+    assert main(["compare", str(tmp_path / "missing"), str(setup / "report_base")]) == 2
+    assert "missing not found: give an evaluate folder" in capsys.readouterr().err
+    with open(setup / "report_base" / "metrics.json") as f:
+        metrics = json.load(f)
+    metrics["settings"]["seed"] = 7
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps(metrics))
+    assert main(["compare", str(other), str(setup / "report_base")]) == 2
+    assert "differ in seed (7 against 0)" in capsys.readouterr().err
+    metrics["settings"]["seed"] = 0
+    metrics["learned"]["per_repeat"][0]["per_style"]["wave"]["fid_real"] += 1.0
+    other.write_text(json.dumps(metrics))
+    assert main(["compare", str(other), str(setup / "report_base")]) == 2
+    assert "repeat 1: the real fid_real differs" in capsys.readouterr().err
+    assert main(["compare", str(setup / "report_base"), str(setup / "report_base"), "--styles", "tango"]) == 2
+    assert "style tango is not in both evaluations" in capsys.readouterr().err
+    metrics["learned"]["per_repeat"] = metrics["learned"]["per_repeat"][:1]
+    other.write_text(json.dumps(metrics))
+    assert main(["compare", str(other), str(setup / "report_base")]) == 2
+    assert "1 paired repeat(s): a standard error needs at least 2" in capsys.readouterr().err

@@ -17,6 +17,7 @@ COMMANDS = {
     "evaluate": ".evaluate",
     "bench": ".bench",
     "merge": ".merge",
+    "compare": ".compare",
 }
 
 
