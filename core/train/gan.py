@@ -779,6 +779,11 @@ FEET_TERM_SPANS = tuple(bone for bone in BONES if bone[0] in FEET_TERM_JOINTS) +
 # tune brought salsa's heels up to the ankle and left its toes hanging (big toe 0.164 torso lengths
 # below the ankle, real 0.083), and its lifted feet still pointed 5 degrees further down than real
 FEET_TERM_DROPS = tuple((JOINT_INDEX[s + "Ankle"], JOINT_INDEX[s + n]) for s in "LR" for n in ("BigToe", "Heel"))
+# The drops are signed (a heel above its ankle is a negative drop) and go through a softplus this
+# soft (torso lengths) before the log, so a drop well above it reads as log(drop). With the frames'
+# absolute drops a pop tune met real pop's small heel drop (0.011 torso lengths) by raising the left
+# heel 0.044 above the ankle, and its lifted feet pointed further down (17.6 -> 19.1 degrees).
+DROP_SOFTNESS = 0.01
 
 
 def anchored_leg_joints(config):
@@ -814,11 +819,13 @@ def feet_hold(torch, fake, start, tuned):
 
 def feet_statistics(torch, clips):
     """(B, T, 25, 2) -> (B, len(FEET_TERM_SPANS) + len(FEET_TERM_DROPS)): each span's log mean 2D
-    length over the clip, and each toe's and heel's log mean height below its ankle (y up)."""
+    length over the clip, and the log of each toe's and heel's mean height below its ankle (y up),
+    softened below DROP_SOFTNESS so that a toe or heel above its ankle reads as less than none."""
     upper = torch.tensor([a for a, _ in FEET_TERM_DROPS], device=clips.device)
     lower = torch.tensor([b for _, b in FEET_TERM_DROPS], device=clips.device)
-    drops = (clips[:, :, upper, 1] - clips[:, :, lower, 1]).abs().mean(dim=1)
-    return torch.cat([bone_statistics(torch, clips, FEET_TERM_SPANS), torch.log(drops + KINETIC_FLOOR)], dim=1)
+    drops = (clips[:, :, upper, 1] - clips[:, :, lower, 1]).mean(dim=1)
+    soft = torch.nn.functional.softplus(drops / DROP_SOFTNESS) * DROP_SOFTNESS
+    return torch.cat([bone_statistics(torch, clips, FEET_TERM_SPANS), torch.log(soft + KINETIC_FLOOR)], dim=1)
 
 
 def style_feet_quantiles(torch, windows, styles, num_styles, chunk=1024):

@@ -556,6 +556,19 @@ def test_feet_term_sees_ankles_raised_over_their_feet_and_takes_them_from_the_le
     drops = feet_statistics(torch, torch.from_numpy(hanging)) - feet_statistics(torch, torch.from_numpy(windows))
     toes = [len(FEET_TERM_SPANS), len(FEET_TERM_SPANS) + 2]  # the big toes' drops (left, right)
     assert drops[:, toes].min() > np.log(1.5)
+    # a heel raised above its ankle is not a heel hanging below it by as much (real pop's heels hang
+    # 0.011 torso lengths: a pop tune met that by raising one over the ankle)
+    heels = [len(FEET_TERM_SPANS) + 1, len(FEET_TERM_SPANS) + 3]
+    below, above = windows.copy(), windows.copy()
+    for ankle, heel in ((11, 24), (14, 21)):
+        below[:, :, heel] = below[:, :, ankle] + [-0.05, -0.044]
+        above[:, :, heel] = above[:, :, ankle] + [-0.05, 0.044]
+    low, high = (feet_statistics(torch, torch.from_numpy(w))[:, heels] for w in (below, above))
+    assert (low - high).min() > np.log(10)
+    assert torch.allclose(low, torch.log(torch.tensor(0.044 + 1e-4, dtype=low.dtype)), atol=0.02)
+    real_pop = style_feet_quantiles(torch, below, styles, 3)
+    assert feet_mismatch(torch, torch.from_numpy(above), labels, real_pop) > \
+        5 * feet_mismatch(torch, torch.from_numpy(below), labels, real_pop)
     # with the term on, the legs' and bones' anchors hold the hips and knees and leave it the ankles and feet
     config = {"anchor_legs_weight": 300.0, "anchor_bones_weight": 300.0, "feet_weight": 100.0}
     legs = anchored_leg_joints(config)
