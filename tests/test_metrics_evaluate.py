@@ -79,11 +79,13 @@ def test_evaluate_writes_report_json_and_plots(setup, capsys):
     assert metrics["multimodality"]["kinetic"]["groups"] > 0
     assert metrics["lifting_error"]["all"]["mpjpe_m"] > 0
     assert 0.0 <= metrics["motion"]["generated"]["foot_skating_2d"]["ratio"] <= 1.0
+    sliding = metrics["motion"]["generated"]["foot_sliding_3d"]
+    assert sliding["contact_frames"] >= metrics["motion"]["generated"]["foot_skating_3d"]["contact_frames"]
     beats = metrics["beat_alignment"]
     assert beats["dances"] == 4, beats
     assert 0.0 <= beats["chance_music_average"] <= 1.0
     report = (out / "report.md").read_text()
-    assert "| average |" in report and "Kinetic FID" in report
+    assert "| average |" in report and "Kinetic FID" in report and "foot sliding 3D, heel or toe down" in report
     for png in ("speed_histograms.png", "pose_histograms.png", "contact_sheet.png"):
         with open(out / png, "rb") as f:
             assert f.read(8) == b"\x89PNG\r\n\x1a\n"

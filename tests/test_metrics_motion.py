@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from core.errors import DanceError
-from core.metrics.feet import foot_skating_2d, foot_skating_3d, physical_foot_contact
+from core.metrics.feet import foot_skating_2d, foot_skating_3d, foot_sliding_3d, physical_foot_contact
 from core.metrics.lifting_error import depth_flip_rate, mpjpe, pa_mpjpe, project_to_body_units
 from core.metrics.normalise import normalise_2d, resample, torso_length, windows
 from core.metrics.smoothness import bone_length_cv, high_frequency_ratio, mean_jerk
@@ -51,6 +51,23 @@ def test_a_swinging_foot_in_the_air_is_not_a_contact():
     result = foot_skating_3d(joints, FPS)
     assert result["per_foot"]["left"]["contact_frames"] == 0
     assert result["skating_frames"] == 0
+
+
+def test_a_pointed_foot_dragged_on_its_toes_slides_though_it_never_skates():
+    """The skating test wants heel and toe both down; a pointed foot dragged along the floor
+    on its toe (heel 8 cm up) is invisible to it and counted by the sliding test."""
+    joints = still()
+    joints[:, 21, 2] += 0.08  # left heel up: the foot points
+    joints[:, LEFT_FOOT, 0] += 0.03 * np.arange(len(joints))[:, None]  # dragged 3 cm per frame
+    skating, sliding = foot_skating_3d(joints, FPS), foot_sliding_3d(joints, FPS)
+    assert skating["per_foot"]["left"]["contact_frames"] == 0
+    left = sliding["per_foot"]["left"]
+    assert left["skating_frames"] == left["contact_frames"] == len(joints) - 1
+    assert sliding["per_foot"]["right"]["skating_frames"] == 0  # the standing foot is still
+    raised = still()
+    raised[:, LEFT_FOOT, 2] += 0.3  # the same drag in the air is a swing, not a slide
+    raised[:, LEFT_FOOT, 0] += 0.03 * np.arange(len(raised))[:, None]
+    assert foot_sliding_3d(raised, FPS)["per_foot"]["left"]["contact_frames"] == 0
 
 
 def test_physical_foot_contact():

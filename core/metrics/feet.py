@@ -31,9 +31,10 @@ def running_percentile(values, window, q):
     return out
 
 
-def _skating(heights, horizontal, ground, fps, height, speed):
-    """heights: (T, 2 points) per foot; horizontal: (T, 2 points, H) positions."""
-    contact = np.all(heights - ground[:, None] <= height, axis=1)
+def _skating(heights, horizontal, ground, fps, height, speed, down=np.all):
+    """heights: (T, 2 points) per foot; horizontal: (T, 2 points, H) positions. `down`:
+    np.all (heel and toe both on the floor) or np.any (either)."""
+    contact = down(heights - ground[:, None] <= height, axis=1)
     step = np.linalg.norm(np.diff(horizontal.mean(axis=1), axis=0), axis=-1)  # per frame
     limit = speed * REFERENCE_FPS / fps
     both = contact[1:] & contact[:-1]
@@ -68,7 +69,7 @@ def foot_skating_2d(poses, fps, height=CONTACT_HEIGHT, speed=SKATE_SPEED, window
     return _summary(counts)
 
 
-def foot_skating_3d(joints, fps, height=CONTACT_HEIGHT, speed=SKATE_SPEED, ground=0.0, percentile=5.0):
+def foot_skating_3d(joints, fps, height=CONTACT_HEIGHT, speed=SKATE_SPEED, ground=0.0, percentile=5.0, down=np.all):
     """Same for a lifted (T, 25, 3) sequence, Z up, metres, ground plane z = `ground`;
     ground="auto" takes a low percentile of the foot heights (motion capture, whose
     markers put the soles a little above or below z = 0)."""
@@ -82,10 +83,18 @@ def foot_skating_3d(joints, fps, height=CONTACT_HEIGHT, speed=SKATE_SPEED, groun
     else:
         floor = np.full(len(arr), float(ground) / scale)
     counts = {
-        foot: _skating(arr[:, list(p), 2], arr[:, list(p), :2], floor, fps, height, speed)
+        foot: _skating(arr[:, list(p), 2], arr[:, list(p), :2], floor, fps, height, speed, down)
         for foot, p in FOOT_POINTS.items()
     }
     return _summary(counts)
+
+
+def foot_sliding_3d(joints, fps, height=CONTACT_HEIGHT, speed=SKATE_SPEED, ground=0.0):
+    """foot_skating_3d with a foot down when its heel or its toe is on the floor. The
+    skating test (both down) never sees a foot that slides on its toes or its heel: a tune
+    that pointed ballet's feet cut its both-down frames from 8,125 to 2,380 and its lifted
+    feet slid more on the floor, which this counts (model card)."""
+    return foot_skating_3d(joints, fps, height=height, speed=speed, ground=ground, down=np.any)
 
 
 def physical_foot_contact(joints, fps):

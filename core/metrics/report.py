@@ -201,6 +201,7 @@ def markdown(results):
               "| metric | generated | real | generated / real |", "|---|---|---|---|"]
     mg, mr = results["motion"]["generated"], results["motion"]["real"]
     for key, label in (("foot_skating_2d", "foot skating 2D"), ("foot_skating_3d", "foot skating 3D (lifted)"),
+                       ("foot_sliding_3d", "foot sliding 3D, heel or toe down (lifted)"),
                        ("physical_foot_contact", "physical foot contact (EDGE PFC)"),
                        ("jerk", "mean jerk (torso lengths / s³)"), ("high_frequency_ratio", "power above 8 Hz"),
                        ("bone_length_cv", "bone-length CV (lifted)")):
@@ -211,14 +212,16 @@ def markdown(results):
         lines.append(f"| {label} | {_fmt(g)} | {_fmt(r)} | {_fmt(ratio, 2)} |")
     if "real_mocap_3d" in results["motion"]:
         m3 = results["motion"]["real_mocap_3d"]
-        lines += ["", f"Motion capture itself (3D truth, no lifting): foot skating {_fmt(m3['foot_skating_3d'])}, "
+        sliding = f", sliding {_fmt(m3['foot_sliding_3d'])}" if "foot_sliding_3d" in m3 else ""
+        lines += ["", f"Motion capture itself (3D truth, no lifting): foot skating {_fmt(m3['foot_skating_3d'])}{sliding}, "
                   f"PFC {_fmt(m3['physical_foot_contact'])}, bone-length CV {_fmt(m3['bone_length_cv'], 4)}."]
-    lines += ["", "Per style (generated / real):", "", "| style | skating 2D | skating 3D | jerk | >8 Hz power |",
-              "|---|---|---|---|---|"]
+    lines += ["", "Per style (generated / real):", "", "| style | skating 2D | skating 3D | sliding 3D | jerk | >8 Hz power |",
+              "|---|---|---|---|---|---|"]
     for name, d in results["motion_per_style"].items():
         g, r = d["generated"], d["real"]
         lines.append(f"| {name} | {_fmt(g['foot_skating_2d']['ratio'])} / {_fmt(r['foot_skating_2d']['ratio'])} | "
                      f"{_fmt(g['foot_skating_3d']['ratio'])} / {_fmt(r['foot_skating_3d']['ratio'])} | "
+                     f"{_fmt(g.get('foot_sliding_3d', {}).get('ratio'))} / {_fmt(r.get('foot_sliding_3d', {}).get('ratio'))} | "
                      f"{_fmt(g['jerk'], 1)} / {_fmt(r['jerk'], 1)} | {_fmt(g['high_frequency_ratio'], 4)} / "
                      f"{_fmt(r['high_frequency_ratio'], 4)} |")
     le = results["lifting_error"]

@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import DanceError
 from .beats import beat_alignment_report, music_beats_from_audio
 from .diversity import diversity, multimodality
-from .feet import foot_skating_2d, foot_skating_3d, physical_foot_contact
+from .feet import foot_skating_2d, foot_skating_3d, foot_sliding_3d, physical_foot_contact
 from .kinetic import kinetic_features, kinetic_fid
 from .learned import split_by_group
 from .lifting_error import depth_flip_rate, mpjpe, pa_mpjpe
@@ -46,6 +46,7 @@ def motion_statistics(windows, fps, joints3d=None):
     }
     if joints3d is not None:
         out["foot_skating_3d"] = _pooled_skating([foot_skating_3d(j, fps) for j in joints3d])
+        out["foot_sliding_3d"] = _pooled_skating([foot_sliding_3d(j, fps) for j in joints3d])
         out["physical_foot_contact"] = _nanmean([physical_foot_contact(j, fps) for j in joints3d])
         out["bone_length_cv"] = _nanmean([bone_length_cv(j) for j in joints3d])
     return out
@@ -231,6 +232,7 @@ def evaluate(real, dances, music_dir=None, repeats=5, epochs=12, seed=0, shrinka
         truth = np.asarray(real["joints3d"])
         results["motion"]["real_mocap_3d"] = {
             "foot_skating_3d": _pooled_skating([foot_skating_3d(j, fps, ground="auto") for j in truth]),
+            "foot_sliding_3d": _pooled_skating([foot_sliding_3d(j, fps, ground="auto") for j in truth]),
             "physical_foot_contact": _nanmean([physical_foot_contact(j, fps) for j in truth]),
             "bone_length_cv": _nanmean([bone_length_cv(j) for j in truth])}
         results["lifting_error"] = lifting_error(real["windows"], truth, real["styles"], names, fps)
