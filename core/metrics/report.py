@@ -212,8 +212,8 @@ def markdown(results):
         lines.append(f"| {label} | {_fmt(g)} | {_fmt(r)} | {_fmt(ratio, 2)} |")
     if "real_mocap_3d" in results["motion"]:
         m3 = results["motion"]["real_mocap_3d"]
-        sliding = f", sliding {_fmt(m3['foot_sliding_3d'])}" if "foot_sliding_3d" in m3 else ""
-        lines += ["", f"Motion capture itself (3D truth, no lifting): foot skating {_fmt(m3['foot_skating_3d'])}{sliding}, "
+        lines += ["", f"Motion capture itself (3D truth, no lifting): foot skating {_fmt(m3['foot_skating_3d'])}, "
+                  f"sliding {_fmt(m3['foot_sliding_3d'])}, "
                   f"PFC {_fmt(m3['physical_foot_contact'])}, bone-length CV {_fmt(m3['bone_length_cv'], 4)}."]
     lines += ["", "Per style (generated / real):", "", "| style | skating 2D | skating 3D | sliding 3D | jerk | >8 Hz power |",
               "|---|---|---|---|---|---|"]
@@ -221,7 +221,7 @@ def markdown(results):
         g, r = d["generated"], d["real"]
         lines.append(f"| {name} | {_fmt(g['foot_skating_2d']['ratio'])} / {_fmt(r['foot_skating_2d']['ratio'])} | "
                      f"{_fmt(g['foot_skating_3d']['ratio'])} / {_fmt(r['foot_skating_3d']['ratio'])} | "
-                     f"{_fmt(g.get('foot_sliding_3d', {}).get('ratio'))} / {_fmt(r.get('foot_sliding_3d', {}).get('ratio'))} | "
+                     f"{_fmt(g['foot_sliding_3d']['ratio'])} / {_fmt(r['foot_sliding_3d']['ratio'])} | "
                      f"{_fmt(g['jerk'], 1)} / {_fmt(r['jerk'], 1)} | {_fmt(g['high_frequency_ratio'], 4)} / "
                      f"{_fmt(r['high_frequency_ratio'], 4)} |")
     le = results["lifting_error"]

@@ -87,10 +87,10 @@ what ships. `--anchor-legs-weight W` holds the tuned style's own lower body the 
 term on its arms cannot buy them with faster legs; `--anchor-bones-weight W` holds its bones'
 2D lengths, so that term cannot buy them with longer forearms either.
 
-The feet term (`--feet-weight W`, not in the paper): the shipped generator's 2D ankles sit too
-high over its feet (2D shins 0.72-0.81 x real in ballet and salsa; salsa's heel hangs 2.0 x and
-its big toe 2.2 x as far below the ankle as real), and lifted, its feet point 11-15 degrees
-further down than real ones on every style. W x the kinetic term's rank matching on each clip's log mean
+The feet term (`--feet-weight W`, not in the paper): before its tunes the generator's 2D ankles
+sat too high over its feet (2D shins 0.72-0.81 x real in ballet and salsa; salsa's heel hung 2.0 x
+and its big toe 2.2 x as far below the ankle as real), and lifted, its feet pointed 11-15 degrees
+further down than real ones on every style (salsa's and ballet's tunes with it ship; pop's did not). W x the kinetic term's rank matching on each clip's log mean
 2D lengths of the shins, the foot bones and the heel-to-toe spans (FEET_TERM_SPANS), and how
 far each toe and heel hangs below its ankle (FEET_TERM_DROPS). With it,
 the legs' and bones' anchors leave the ankles and feet to it, and `--anchor-feet-weight W` holds
