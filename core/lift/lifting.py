@@ -121,8 +121,10 @@ class LiftOptions:
     smoothness: float = 1.0  # heuristic: weight of the direction change between frames
     prior: float = 1.0  # heuristic: weight of the body priors (per second of motion)
     length_percentile: float = 95.0  # heuristic: of projected lengths, estimates a bone's true 2D length
-    contact_height: float = 0.10  # torso lengths above the floor
-    contact_speed: float = 0.8  # torso lengths per second
+    # a foot is planted while its lowest point is this near the floor (torso lengths; None: the
+    # method's own, CONTACT_HEIGHT) and it moves slower than contact_speed (torso lengths per second)
+    contact_height: float = None
+    contact_speed: float = 1.2
     # Off by default: the lowest foot is on the floor in every frame. Generated 2D
     # poses bob up and down, and that is rarely a real jump.
     keep_jumps: bool = False
@@ -482,6 +484,18 @@ def place_on_floor(joints, fps, torso, options):
     return out
 
 
+# Held-out mocap (assets/models/lifter.md, "Planted feet"): the learned lifter's feet stand within
+# a centimetre or two of where they are, so a foot higher than that is lifted (pulling it down moved
+# the leg and cost MPJPE); the heuristic's standing feet hover up to ~3 cm and need the wider band.
+CONTACT_HEIGHT = {"learned": 0.03, "heuristic": 0.10}
+
+
+def contact_height(options):
+    if options.contact_height is None:
+        return CONTACT_HEIGHT[options.method]
+    return options.contact_height
+
+
 def detect_contacts(joints, fps, torso, options):
     """(N, 2) bool: a foot is planted when its lowest point is near the floor and it
     moves slowly; spans shorter than 3 frames are dropped, gaps of 2 frames filled."""
@@ -495,7 +509,7 @@ def detect_contacts(joints, fps, torso, options):
         if n > 1:  # slower of the steps into and out of the frame
             step = np.linalg.norm(np.diff(centre, axis=0), axis=-1) * fps
             speed = np.minimum(np.concatenate([step[:1], step]), np.concatenate([step, step[-1:]]))
-        c = (height < options.contact_height * torso) & (speed < options.contact_speed * torso)
+        c = (height < contact_height(options) * torso) & (speed < options.contact_speed * torso)
         contacts[:, k] = _clean_spans(c, min_len=3, max_gap=2)
     return contacts
 

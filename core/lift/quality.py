@@ -76,16 +76,21 @@ def depth_flips_per_second(joints, fps, depth=0.4):
     return float(flips.sum() / dz.shape[1] / (len(dz) / float(fps)))
 
 
+MOCAP_CONTACT_HEIGHT, MOCAP_CONTACT_SPEED = 0.10, 0.8
+
+
 def planted_feet(joints, fps):
     """(T, 2) bool, columns (left, right): where a motion-capture foot is planted, by the
-    lifter's own contact test (core.lift.lifting.detect_contacts: lowest foot point within
-    0.1 torso lengths of the floor, slower than 0.8 torso lengths per second) with the
-    floor at the 5th percentile of the lowest foot point (mocap markers float a little)."""
+    lifter's contact test (core.lift.lifting.detect_contacts) with fixed bounds (lowest foot
+    point within 0.1 torso lengths of the floor, slower than 0.8 torso lengths per second:
+    the lifter's defaults until 2026-12-24, kept so the figures stay comparable whatever the
+    lifter's own) and the floor at the 5th percentile of the lowest foot point (mocap
+    markers float a little)."""
     joints = np.array(joints, dtype=np.float64)
     feet = list(FOOT_JOINTS["left"] + FOOT_JOINTS["right"])
     joints[..., 2] -= np.percentile(joints[:, feet, 2].min(axis=1), 5.0)
     torso = float(np.median(torso_length(joints)))
-    return detect_contacts(joints, fps, torso, LiftOptions())
+    return detect_contacts(joints, fps, torso, LiftOptions(contact_height=MOCAP_CONTACT_HEIGHT, contact_speed=MOCAP_CONTACT_SPEED))
 
 
 def planted_foot_speed(joints, planted, fps):

@@ -173,3 +173,23 @@ def test_planted_foot_holds_its_mean_spot_and_eases_between_plants():
     assert first < out[10, ankle, 0] < second
     assert np.abs(np.diff(out[:, ankle, 0])).max() < 0.6 * (second - first)
     assert np.allclose(bone_lengths(out), lengths[None], atol=1e-6)
+
+
+def test_planted_feet_are_those_on_the_floor_not_those_held_above_it():
+    """The learned lifter's defaults: a still foot held 2.5 cm up (0.05 torso lengths) stays up and
+    unlocked, a foot turning on the floor at 1 torso length per second is planted and held still;
+    the heuristic, whose standing feet hover up to ~3 cm, plants both."""
+    n, fps = 48, 24.0
+    rest = lifting.DEFAULT_REST_JOINTS
+    torso = float(lifting.torso_length(rest[None])[0])
+    joints = np.repeat(rest[None], n, axis=0).astype(np.float64)
+    left, right = list(lifting.FOOT_JOINTS["left"]), list(lifting.FOOT_JOINTS["right"])
+    joints[:, left, 2] += 0.05 * torso - joints[:, left, 2].min()
+    joints[:, right, 0] += (np.arange(n) / fps * 1.0 * torso)[:, None]
+    learned = lifting.detect_contacts(joints, fps, torso, LiftOptions())
+    assert not learned[:, 0].any() and learned[:, 1].all()
+    heuristic = lifting.detect_contacts(joints, fps, torso, LiftOptions(method=HEURISTIC))
+    assert heuristic.all()
+    locked = lifting.lock_feet(joints, learned, bone_lengths(rest), LiftOptions())
+    assert np.allclose(locked[:, left], joints[:, left])  # the raised foot is not pulled down
+    assert np.ptp(locked[:, lifting.FOOT_JOINTS["right"][0], 0]) < 0.01 * np.ptp(joints[:, right[0], 0])
