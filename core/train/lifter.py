@@ -11,13 +11,21 @@ frames and predicts `frames` output frames (edge frames replicated, as at infere
 Loss (3D torso units): mean per-joint position error; + `--bone-weight` x (each bone's
 error against its true length + its spread over the window's frames); + `--symmetry-weight`
 x |left - right| of mirrored bones; + `--velocity-weight` x the error of the frame-to-frame
-motion (against jitter and depth flips). Every random draw comes from (seed, epoch), so a
+motion (against jitter and depth flips); + `--feet-velocity-weight` x the same error on the feet's
+eight joints alone (their depth is what makes a lifted planted foot slide); + `--planted-weight` x
+that error on the frames where the truth has the foot planted (core.lift.quality.planted_feet). `--views` picks the camera
+kinds drawn (views.VIEW_KINDS; `gan` alone: the GAN rig's, the views generated dances are drawn
+from). Every random draw comes from (seed, epoch), so a
 resumed run continues exactly; a checkpoint and an exported RUN/lifter.npz are written
 after every epoch, and RUN/log.jsonl holds the losses and the held-out MPJPE (mm).
 
 `--init OTHER_RUN/checkpoint.pt` fine-tunes another run's network with this run's schedule
 (a fresh optimizer); a wider `--channels` widens it first without changing what it computes
-(widen_state), so a wider lifter starts from a trained one instead of from scratch."""
+(widen_state), so a wider lifter starts from a trained one instead of from scratch. `--init
+lifter.npz` starts from an exported network (the shipped one), whose batch norms are folded into
+its convolutions: they come back as identities plus the folded biases and stay frozen (their
+statistics are not updated and batch statistics are never used), so the fine-tune starts from
+exactly what the file computes."""
 
 import json
 import os
@@ -29,11 +37,11 @@ import numpy as np
 
 from ..atomic import write_atomically
 from ..errors import DanceError
-from ..lift import learned, views
-from ..lift.lifting import FROM, TO
+from ..lift import learned, quality, views
+from ..lift.lifting import FOOT_JOINTS, FROM, TO
 from ..lift.mocap import LIFTER_FPS, load_mocap
 from ..skeleton import EDGES, MIRROR
-from ..weights import save_weights
+from ..weights import load_weights, save_weights
 
 CHECKPOINT = "checkpoint.pt"
 LOG = "log.jsonl"
@@ -42,7 +50,10 @@ BN_EPS = 1e-5
 VAL_WINDOWS = 192
 SETTINGS = ("seed", "channels", "filter_widths", "dropout", "batch", "frames", "steps_per_epoch", "lr",
             "final_lr", "epochs", "bone_weight", "symmetry_weight", "velocity_weight", "max_yaw", "noise",
-            "data", "fps", "init")
+            "data", "fps", "init", "views", "feet_velocity_weight", "frozen_norm", "planted_weight")
+# what a run from before a setting existed ran with
+SETTING_DEFAULTS = {"init": None, "views": list(views.VIEW_KINDS), "feet_velocity_weight": 0.0, "frozen_norm": False,
+                    "planted_weight": 0.0}
 RESUME_MAY_CHANGE = ("epochs",)  # a longer run: the learning rate then decays over the new count
 
 
@@ -57,6 +68,8 @@ def _mirrored_bones():
 
 
 MIRRORED_BONES = _mirrored_bones()
+FEET = [j for side in ("left", "right") for j in FOOT_JOINTS[side]]
+FEET_MASKS = np.array([[j in FOOT_JOINTS[side] for j in range(25)] for side in ("left", "right")])  # (2, 25)
 
 
 def add_train_parser(sub):
@@ -77,19 +90,35 @@ def add_train_parser(sub):
     p.add_argument("--bone-weight", type=float, default=0.5)
     p.add_argument("--symmetry-weight", type=float, default=0.5)
     p.add_argument("--velocity-weight", type=float, default=1.0)
+    p.add_argument("--feet-velocity-weight", type=float, default=0.0,
+                   help="extra weight of the frame-to-frame motion error of the feet's joints")
+    p.add_argument("--planted-weight", type=float, default=0.0,
+                   help="extra weight of that error on the frames where the truth has the foot planted")
+    p.add_argument("--views", default=",".join(views.VIEW_KINDS),
+                   help=f"camera kinds drawn for training pairs, comma-separated, of {', '.join(views.VIEW_KINDS)}")
     p.add_argument("--max-yaw", type=float, default=60.0, help="camera yaw range (degrees) around the dancer's facing")
     p.add_argument("--noise", type=float, default=1.0, help="strength of the generated-pose damage (0: clean 2D)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--init", default=None,
-                   help="start from the network of another run's checkpoint.pt (same --filter-widths; a larger "
-                        "--channels widens it first), with a fresh optimizer and this run's learning-rate schedule")
+                   help="start from the network of another run's checkpoint.pt or of an exported lifter.npz (same "
+                        "--filter-widths; a larger --channels widens it first), with a fresh optimizer and this "
+                        "run's learning-rate schedule; from a .npz the batch norms stay frozen")
     p.add_argument("--resume", action="store_true",
                    help="continue from RUN/checkpoint.pt (with the same settings; --epochs may grow, the learning "
                         "rate then decays over the new count)")
     p.set_defaults(run=run)
     return p
+
+
+def parse_views(text):
+    kinds = [k.strip() for k in str(text).split(",") if k.strip()]
+    unknown = [k for k in kinds if k not in views.VIEW_KINDS]
+    if not kinds or unknown:
+        raise DanceError(f"--views must be camera kinds of {', '.join(views.VIEW_KINDS)}, comma-separated; "
+                         f"got '{text}'")
+    return list(dict.fromkeys(kinds))
 
 
 def parse_widths(text):
@@ -187,33 +216,38 @@ def _take(sequence, first, count, speed):
     return sequence[lo] * (1.0 - frac) + sequence[hi] * frac
 
 
-def make_pair(sequence, rng, length, out_frames, max_yaw, noise, speed_range=(0.8, 1.25), view=None, first=None):
+def make_pair(sequence, rng, length, out_frames, max_yaw, noise, speed_range=(0.8, 1.25), view=None, first=None,
+              kinds=views.VIEW_KINDS, with_planted=False):
     """One training pair from a (T, 25, 3) world sequence: (x (length, 48) float32,
-    y (out_frames, 25, 3) root-relative avatar-frame truth, 3D torso units, torso metres)."""
+    y (out_frames, 25, 3) root-relative avatar-frame truth, 3D torso units, torso metres)
+    and, with_planted, (out_frames, 2) bool where the truth has each foot planted."""
     speed = rng.uniform(*speed_range) if speed_range else 1.0
     half = (length - out_frames) // 2
     if first is None:
         span = (length - 1) * speed
         first = rng.uniform(-half * speed, max(len(sequence) - 1 - span + half * speed, -half * speed))
     world = _take(sequence, first, length, speed)
-    view = view or views.sample_view(world, rng, max_yaw=max_yaw)
+    view = view or views.sample_view(world, rng, max_yaw=max_yaw, kinds=tuple(kinds))
     image, avatar = views.render(world, view)
     poses = views.corrupt(views.body_units(image), rng, noise)
     truth = avatar[half:half + out_frames]
     rel = truth - truth[:, 8:9]
     torso = float(np.median(np.linalg.norm(rel[:, 1], axis=-1)))
-    return learned.network_input(poses), rel / max(torso, 1e-6), torso
+    pair = (learned.network_input(poses), rel / max(torso, 1e-6), torso)
+    if with_planted:  # the window's own floor; frames are LIFTER_FPS apart whatever the playback speed
+        return pair + (quality.planted_feet(truth, LIFTER_FPS),)
+    return pair
 
 
 class PairSampler:
     """Batches of training pairs from the training trials of a MocapSet."""
 
-    def __init__(self, mocap, indices, receptive_field, out_frames, max_yaw, noise):
+    def __init__(self, mocap, indices, receptive_field, out_frames, max_yaw, noise, kinds=views.VIEW_KINDS):
         self.mocap, self.indices = mocap, list(indices)
         if not self.indices:
             raise DanceError("no training trials: the motion-capture folder has only held-out trials")
         self.length = receptive_field + out_frames - 1
-        self.out_frames, self.max_yaw, self.noise = out_frames, max_yaw, noise
+        self.out_frames, self.max_yaw, self.noise, self.kinds = out_frames, max_yaw, noise, tuple(kinds)
         frames = np.array([len(mocap.sequences[i]) for i in self.indices], dtype=np.float64)
         styles = [mocap.styles[i] for i in self.indices]
         style_frames = {s: frames[[k for k, t in enumerate(styles) if t == s]].sum() for s in set(styles)}
@@ -222,12 +256,15 @@ class PairSampler:
         self.weights = weights / weights.sum()
 
     def batch(self, rng, size):
-        xs, ys = [], []
+        """(x (B, length, 48), y (B, out_frames, 25, 3), planted (B, out_frames, 2) bool)."""
+        xs, ys, planted = [], [], []
         for i in rng.choice(self.indices, size=size, p=self.weights):
-            x, y, _ = make_pair(self.mocap.sequences[i], rng, self.length, self.out_frames, self.max_yaw, self.noise)
+            x, y, _, p = make_pair(self.mocap.sequences[i], rng, self.length, self.out_frames, self.max_yaw,
+                                   self.noise, kinds=self.kinds, with_planted=True)
             xs.append(x)
             ys.append(y)
-        return np.stack(xs), np.stack(ys).astype(np.float32)
+            planted.append(p)
+        return np.stack(xs), np.stack(ys).astype(np.float32), np.stack(planted)
 
 
 def validation_pairs(mocap, receptive_field, out_frames, count=VAL_WINDOWS, seed=12345):
@@ -248,8 +285,8 @@ def validation_pairs(mocap, receptive_field, out_frames, count=VAL_WINDOWS, seed
 
 # ---------------------------------------------------------------- training
 
-def lifter_loss(torch, pred_flat, truth, weights):
-    """pred_flat (B, T, 72), truth (B, T, 25, 3) -> (total, parts dict)."""
+def lifter_loss(torch, pred_flat, truth, weights, planted=None):
+    """pred_flat (B, T, 72), truth (B, T, 25, 3), planted (B, T, 2) bool or None -> (total, parts dict)."""
     b, t = pred_flat.shape[:2]
     pred = torch.zeros_like(truth)
     pred[:, :, list(learned.INPUT_JOINTS)] = pred_flat.reshape(b, t, len(learned.INPUT_JOINTS), 3)
@@ -260,11 +297,20 @@ def lifter_loss(torch, pred_flat, truth, weights):
     bone = (lengths - true_lengths).abs().mean() + lengths.std(dim=1).mean()
     left, right = list(MIRRORED_BONES[:, 0]), list(MIRRORED_BONES[:, 1])
     symmetry = (lengths[:, :, left] - lengths[:, :, right]).abs().mean()
-    velocity = ((pred[:, 1:] - pred[:, :-1]) - (truth[:, 1:] - truth[:, :-1])).norm(dim=-1).mean()
-    total = mpjpe + weights["bone"] * bone + weights["symmetry"] * symmetry + weights["velocity"] * velocity
+    motion_error = ((pred[:, 1:] - pred[:, :-1]) - (truth[:, 1:] - truth[:, :-1])).norm(dim=-1)  # (B, T-1, 25)
+    velocity = motion_error.mean()
+    feet_velocity = motion_error[:, :, FEET].mean()
+    planted_velocity = motion_error.new_zeros(())
+    if planted is not None:  # each foot's joints on the steps where that foot is planted at both ends
+        held = planted[:, 1:] & planted[:, :-1]  # (B, T-1, 2)
+        feet = torch.from_numpy(FEET_MASKS).to(held.device)  # (2, 25)
+        mask = (held[..., :, None] & feet[None, None]).any(dim=2).to(motion_error.dtype)  # (B, T-1, 25)
+        planted_velocity = (motion_error * mask).sum() / mask.sum().clamp(min=1.0)
+    total = (mpjpe + weights["bone"] * bone + weights["symmetry"] * symmetry + weights["velocity"] * velocity
+             + weights.get("feet_velocity", 0.0) * feet_velocity + weights.get("planted", 0.0) * planted_velocity)
     return total, {"loss": float(total.detach()), "mpjpe": float(mpjpe.detach()), "bone": float(bone.detach()),
-                   "symmetry": float(symmetry.detach()),
-                   "velocity": float(velocity.detach())}
+                   "symmetry": float(symmetry.detach()), "velocity": float(velocity.detach()),
+                   "feet_velocity": float(feet_velocity.detach()), "planted_velocity": float(planted_velocity.detach())}
 
 
 class LifterTrainer:
@@ -279,11 +325,20 @@ class LifterTrainer:
         self.model = make_model(config["channels"], self.widths, config["dropout"])
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config["lr"], amsgrad=True)
         self.sampler = PairSampler(mocap, mocap.split("train"), self.rf, config["frames"], config["max_yaw"],
-                                   config["noise"])
+                                   config["noise"], kinds=config.get("views", views.VIEW_KINDS))
         self.val = validation_pairs(mocap, self.rf, config["frames"]) if mocap.split("val") else None
         self.weights = {"bone": config["bone_weight"], "symmetry": config["symmetry_weight"],
-                        "velocity": config["velocity_weight"]}
+                        "velocity": config["velocity_weight"], "feet_velocity": config.get("feet_velocity_weight", 0.0),
+                        "planted": config.get("planted_weight", 0.0)}
         self.epoch = 0
+
+    def train_mode(self):
+        """Dropout on; batch norms too, unless the run keeps them frozen (--init from an exported file)."""
+        self.model.train()
+        if self.config.get("frozen_norm"):
+            for module in self.model.modules():
+                if isinstance(module, self.torch.nn.BatchNorm1d):
+                    module.eval()
 
     def lr_at(self, epoch):
         c = self.config
@@ -297,12 +352,12 @@ class LifterTrainer:
         torch.manual_seed(c["seed"] * 100003 + self.epoch)
         for group in self.optimizer.param_groups:
             group["lr"] = self.lr_at(self.epoch)
-        self.model.train()
+        self.train_mode()
         sums = {}
         for step in range(c["steps_per_epoch"]):
-            x, y = self.sampler.batch(rng, c["batch"])
+            x, y, planted = self.sampler.batch(rng, c["batch"])
             pred = self.model(torch.from_numpy(x))
-            loss, parts = lifter_loss(torch, pred, torch.from_numpy(y), self.weights)
+            loss, parts = lifter_loss(torch, pred, torch.from_numpy(y), self.weights, torch.from_numpy(planted))
             self.optimizer.zero_grad()
             loss.backward()
             self.optimizer.step()
@@ -323,7 +378,7 @@ class LifterTrainer:
         self.model.eval()
         with torch.no_grad():
             pred = self.model(torch.from_numpy(x)).numpy()
-        self.model.train()
+        self.train_mode()
         pred = learned.network_output(pred.reshape(-1, pred.shape[-1])).reshape(y.shape)
         err = np.linalg.norm(pred - y, axis=-1).mean(axis=(1, 2)) * torso
         return float(1000 * err.mean())
@@ -338,25 +393,59 @@ class LifterTrainer:
         self.epoch = int(state["epoch"])
 
 
+def exported_state(arrays, channels, filter_widths, torch):
+    """make_model's state dict that computes what an exported network (core.lift.learned
+    arrays, batch norm folded) computes, in eval mode: each batch norm an identity (mean 0,
+    variance 1 - eps, weight 1) whose bias is the folded bias."""
+    def norm(prefix, bias):
+        return {f"{prefix}.weight": torch.ones(channels), f"{prefix}.bias": torch.from_numpy(np.array(bias)),
+                f"{prefix}.running_mean": torch.zeros(channels),
+                f"{prefix}.running_var": torch.full((channels,), 1.0 - BN_EPS),
+                f"{prefix}.num_batches_tracked": torch.tensor(0)}
+
+    state = {"expand.weight": torch.from_numpy(np.array(arrays["expand.w"])), **norm("expand_bn", arrays["expand.b"])}
+    for i in range(len(filter_widths) - 1):
+        for part, layers in (("dilated", "dilated"), ("point", "point")):
+            state[f"{layers}.{i}.weight"] = torch.from_numpy(np.array(arrays[f"block{i}.{part}.w"]))
+            state.update(norm(f"{layers}_bn.{i}", arrays[f"block{i}.{part}.b"]))
+    state["shrink.weight"] = torch.from_numpy(np.array(arrays["shrink.w"]))
+    state["shrink.bias"] = torch.from_numpy(np.array(arrays["shrink.b"]))
+    return state
+
+
+def _exported_source(path, torch):
+    """(source config, model state) of an exported lifter .npz."""
+    arrays, meta = load_weights(path, learned.KIND, learned.ARCHITECTURE_VERSIONS)
+    lifter = learned.LearnedLifter(arrays, meta, path)  # checks the shapes against its metadata
+    source = {"channels": lifter.channels, "filter_widths": list(lifter.filter_widths)}
+    return source, exported_state(arrays, lifter.channels, lifter.filter_widths, torch)
+
+
 def init_network(trainer, path, torch):
-    """Load the network (not the optimizer or epoch) of another run's checkpoint into
-    `trainer`; a narrower source network is widened to this run's --channels first
-    (widen_state: the same function, more channels to learn with)."""
+    """Load the network (not the optimizer or epoch) of another run's checkpoint, or of an
+    exported lifter .npz, into `trainer`; a narrower source network is widened to this
+    run's --channels first (widen_state: the same function, more channels to learn with)."""
     if not os.path.isfile(path):
-        raise DanceError(f"--init: {path} is not a file; give a run folder's {CHECKPOINT}")
+        raise DanceError(f"--init: {path} is not a file; give a run folder's {CHECKPOINT} or an exported lifter.npz")
+    if path.endswith(".npz"):
+        source, model_state = _exported_source(path, torch)
+        return _load_source(trainer, path, source, model_state, torch)
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
         source = state["config"]
     except (OSError, RuntimeError, KeyError, TypeError, ValueError, pickle.UnpicklingError) as exc:
         raise DanceError(f"--init: {path} is not a lifter run's {CHECKPOINT} (torch could not read it: "
                          f"{type(exc).__name__}); give RUN/{CHECKPOINT} of a `train lifter` run") from None
+    return _load_source(trainer, path, source, state["model"], torch)
+
+
+def _load_source(trainer, path, source, model_state, torch):
     if list(source["filter_widths"]) != list(trainer.config["filter_widths"]):
         raise DanceError(f"--init: {path} has filter widths {source['filter_widths']}, this run "
                          f"{trainer.config['filter_widths']}: pass the same --filter-widths")
     if source["channels"] > trainer.config["channels"]:
         raise DanceError(f"--init: {path} has {source['channels']} channels, more than this run's "
                          f"{trainer.config['channels']}: pass --channels {source['channels']} or more")
-    model_state = state["model"]
     if source["channels"] < trainer.config["channels"]:
         rng = np.random.default_rng([trainer.config["seed"], 7])
         model_state = widen_state(model_state, trainer.config["channels"], rng, torch)
@@ -404,14 +493,17 @@ def _config(args):
             "bone_weight": args.bone_weight, "symmetry_weight": args.symmetry_weight,
             "velocity_weight": args.velocity_weight, "max_yaw": args.max_yaw, "noise": args.noise,
             "data": os.path.abspath(args.data), "fps": LIFTER_FPS,
-            "init": os.path.abspath(args.init) if args.init else None}
+            "init": os.path.abspath(args.init) if args.init else None, "views": parse_views(args.views),
+            "feet_velocity_weight": args.feet_velocity_weight, "planted_weight": args.planted_weight,
+            "frozen_norm": bool(args.init and args.init.endswith(".npz"))}
 
 
 def _check(config):
     for key in ("epochs", "steps_per_epoch", "batch", "frames", "channels"):
         if config[key] < 1:
             raise DanceError(f"--{key.replace('_', '-')} must be at least 1, got {config[key]}")
-    for key in ("bone_weight", "symmetry_weight", "velocity_weight", "noise", "dropout"):
+    for key in ("bone_weight", "symmetry_weight", "velocity_weight", "feet_velocity_weight", "planted_weight", "noise",
+                "dropout"):
         if config[key] < 0:
             raise DanceError(f"--{key.replace('_', '-')} must be 0 or positive, got {config[key]}")
     if not (0 < config["final_lr"] and 0 < config["lr"]):
@@ -437,7 +529,8 @@ def run(args):
         if not os.path.isfile(ckpt_path):
             raise DanceError(f"--resume: {args.out} holds no {CHECKPOINT} to continue")
         state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
-        state["config"].setdefault("init", None)  # runs from before --init existed
+        for key, value in SETTING_DEFAULTS.items():  # runs from before the setting existed
+            state["config"].setdefault(key, value)
         changed = sorted(k for k in SETTINGS if k not in RESUME_MAY_CHANGE and state["config"].get(k) != config.get(k))
         if changed:
             raise DanceError(f"--resume with different settings than the run in {args.out}: {', '.join(changed)}")

@@ -76,7 +76,7 @@ def test_pairs_are_body_units_and_root_relative_truth(mocap):
 def test_training_lowers_the_loss_and_is_reproducible(mocap):
     config = dict(TINY, steps_per_epoch=20, epochs=1)
     a = tl.LifterTrainer(mocap, config)
-    x, y = a.sampler.batch(np.random.default_rng(7), 8)
+    x, y, _ = a.sampler.batch(np.random.default_rng(7), 8)
     before = tl.lifter_loss(torch, a.model.eval()(torch.from_numpy(x)), torch.from_numpy(y), a.weights)[1]["mpjpe"]
     a.train_epoch()
     after = tl.lifter_loss(torch, a.model.eval()(torch.from_numpy(x)), torch.from_numpy(y), a.weights)[1]["mpjpe"]
@@ -191,3 +191,93 @@ def test_init_fine_tunes_another_runs_network_and_refuses_one_that_does_not_fit(
     junk.write_bytes(b"not a checkpoint")
     with pytest.raises(DanceError, match="not a lifter run's checkpoint.pt"):
         tl.run(command("j", "--init", str(junk)))
+
+
+def test_init_from_an_exported_file_starts_from_what_it_computes_and_keeps_its_norms_frozen(tmp_path, mocap,
+                                                                                               monkeypatch):
+    torch.manual_seed(0)
+    model = tl.make_model(16, (3, 3), dropout=0.0)
+    _random_batch_norm(model)  # folded into the file: the fine-tune must not see batch statistics
+    model.eval()
+    exported = tl.export_lifter(model, str(tmp_path / "shipped.npz"))
+    parser = argparse.ArgumentParser()
+    train_cli.add_parser(parser.add_subparsers(dest="command"))
+    monkeypatch.setattr(tl, "load_mocap", lambda *a, **k: mocap)
+    started = []
+    real_init = tl.init_network
+
+    def init_and_record(trainer, path, t):
+        real_init(trainer, path, t)
+        trainer.train_mode()
+        x = np.random.default_rng(3).normal(size=(1, 40, learned.IN_CHANNELS)).astype(np.float32)
+        with torch.no_grad():  # in training mode, as the first step sees it
+            started.append((trainer.model(torch.from_numpy(x))[0].numpy(), learned.load_lifter(exported).forward(x[0])))
+
+    monkeypatch.setattr(tl, "init_network", init_and_record)
+    out = tmp_path / "tuned"
+    args = parser.parse_args(["train", "lifter", "--data", "fixture", "--out", str(out), "--channels", "16",
+                              "--filter-widths", "3,3", "--dropout", "0", "--batch", "2", "--frames", "4",
+                              "--steps-per-epoch", "3", "--epochs", "1", "--lr", "1e-3", "--init", exported])
+    assert tl.run(args) == 0
+    got, expected = started[0]
+    assert np.abs(got - expected).max() <= 1e-4
+    state = torch.load(out / tl.CHECKPOINT, weights_only=True)
+    assert state["config"]["frozen_norm"] is True
+    assert torch.equal(state["model"]["expand_bn.running_mean"], torch.zeros(16))  # statistics never updated
+    x = np.random.default_rng(4).normal(size=(40, learned.IN_CHANNELS)).astype(np.float32)
+    assert np.abs(learned.load_lifter(str(out / tl.EXPORT)).forward(x) - learned.load_lifter(exported).forward(x)).max() > 1e-4
+    with pytest.raises(DanceError, match="filter widths"):
+        monkeypatch.setattr(tl, "init_network", real_init)
+        tl.run(parser.parse_args(["train", "lifter", "--data", "fixture", "--out", str(tmp_path / "w"), "--channels",
+                                  "16", "--filter-widths", "3,3,3", "--init", exported]))
+
+
+def test_views_setting_draws_only_the_named_camera_kinds(mocap, monkeypatch):
+    seen = []
+    real_render = views.render
+    monkeypatch.setattr(views, "render", lambda joints, view: (seen.append(view.kind), real_render(joints, view))[1])
+    for kinds in (["gan"], ["orthographic", "wide"]):
+        trainer = tl.LifterTrainer(mocap, dict(TINY, views=kinds))
+        seen.clear()  # the fixed held-out windows keep every kind
+        trainer.sampler.batch(np.random.default_rng(0), 24)
+        assert set(seen) == set(kinds)
+    with pytest.raises(DanceError, match="--views"):
+        tl.parse_views("gan,fisheye")
+
+
+def test_feet_velocity_term_weighs_the_feet_motion_error_alone():
+    truth = torch.from_numpy(np.random.default_rng(0).normal(size=(2, 6, 25, 3)).astype(np.float32))
+    truth[:, :, 8] = 0.0
+    flat = truth[:, :, list(learned.INPUT_JOINTS)].reshape(2, 6, -1)
+    shaky_feet, shaky_hands = flat.clone().reshape(2, 6, 24, 3), flat.clone().reshape(2, 6, 24, 3)
+    wobble = torch.tensor([0.0, 0.05, 0.0, 0.05, 0.0, 0.05])[None, :, None]
+    column = {j: k for k, j in enumerate(learned.INPUT_JOINTS)}
+    shaky_feet[:, :, column[tl.FEET[0]], 1] += wobble[..., 0]  # the left ankle jitters in depth
+    shaky_hands[:, :, column[4], 1] += wobble[..., 0]  # the right wrist, as much
+    weights = {"bone": 0.0, "symmetry": 0.0, "velocity": 1.0}
+    feet = tl.lifter_loss(torch, shaky_feet.reshape(2, 6, -1), truth, dict(weights, feet_velocity=2.0))
+    hands = tl.lifter_loss(torch, shaky_hands.reshape(2, 6, -1), truth, dict(weights, feet_velocity=2.0))
+    plain = tl.lifter_loss(torch, shaky_feet.reshape(2, 6, -1), truth, weights)
+    assert feet[1]["velocity"] == pytest.approx(hands[1]["velocity"])
+    assert hands[1]["feet_velocity"] == pytest.approx(0.0, abs=1e-7) and feet[1]["feet_velocity"] > 0
+    assert float(feet[0]) == pytest.approx(float(plain[0]) + 2.0 * feet[1]["feet_velocity"], rel=1e-5)
+    assert float(feet[0]) > float(hands[0])
+
+
+def test_planted_term_weighs_a_foot_only_where_the_truth_plants_it(mocap):
+    rng = np.random.default_rng(0)
+    x, y, torso, planted = tl.make_pair(mocap.sequences[0], rng, 30, 8, 60.0, 0.0, with_planted=True)
+    assert planted.shape == (8, 2) and planted.dtype == bool
+    truth = torch.from_numpy(np.random.default_rng(1).normal(size=(1, 6, 25, 3)).astype(np.float32))
+    truth[:, :, 8] = 0.0
+    column = {j: k for k, j in enumerate(learned.INPUT_JOINTS)}
+    shaky = truth[:, :, list(learned.INPUT_JOINTS)].clone()
+    shaky[0, 3, column[tl.FEET[0]], 1] += 0.1  # the left ankle jumps in depth on frame 3
+    weights = {"bone": 0.0, "symmetry": 0.0, "velocity": 0.0, "planted": 1.0}
+    left_planted, right_planted = np.zeros((1, 6, 2), dtype=bool), np.zeros((1, 6, 2), dtype=bool)
+    left_planted[0, :, 0] = True
+    right_planted[0, :, 1] = True
+    on = tl.lifter_loss(torch, shaky.reshape(1, 6, -1), truth, weights, torch.from_numpy(left_planted))[1]
+    off = tl.lifter_loss(torch, shaky.reshape(1, 6, -1), truth, weights, torch.from_numpy(right_planted))[1]
+    assert on["planted_velocity"] > 0.01 and off["planted_velocity"] == pytest.approx(0.0, abs=1e-7)
+    assert tl.lifter_loss(torch, shaky.reshape(1, 6, -1), truth, weights)[1]["planted_velocity"] == 0.0
