@@ -90,7 +90,8 @@ def planted_feet(joints, fps):
     feet = list(FOOT_JOINTS["left"] + FOOT_JOINTS["right"])
     joints[..., 2] -= np.percentile(joints[:, feet, 2].min(axis=1), 5.0)
     torso = float(np.median(torso_length(joints)))
-    return detect_contacts(joints, fps, torso, LiftOptions(contact_height=MOCAP_CONTACT_HEIGHT, contact_speed=MOCAP_CONTACT_SPEED))
+    bounds = LiftOptions(contact_height=MOCAP_CONTACT_HEIGHT, contact_speed=MOCAP_CONTACT_SPEED)
+    return detect_contacts(joints, fps, torso, bounds)
 
 
 def planted_foot_speed(joints, planted, fps):

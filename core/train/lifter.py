@@ -13,9 +13,9 @@ error against its true length + its spread over the window's frames); + `--symme
 x |left - right| of mirrored bones; + `--velocity-weight` x the error of the frame-to-frame
 motion (against jitter and depth flips); + `--feet-velocity-weight` x the same error on the feet's
 eight joints alone (their depth is what makes a lifted planted foot slide); + `--planted-weight` x
-that error on the frames where the truth has the foot planted (core.lift.quality.planted_feet). `--views` picks the camera
-kinds drawn (views.VIEW_KINDS; `gan` alone: the GAN rig's, the views generated dances are drawn
-from). Every random draw comes from (seed, epoch), so a
+that error on the frames where the truth has the foot planted (core.lift.quality.planted_feet).
+`--views` picks the camera kinds drawn (views.VIEW_KINDS; `gan` alone: the GAN rig's, the views
+generated dances are drawn from). Every random draw comes from (seed, epoch), so a
 resumed run continues exactly; a checkpoint and an exported RUN/lifter.npz are written
 after every epoch, and RUN/log.jsonl holds the losses and the held-out MPJPE (mm).
 

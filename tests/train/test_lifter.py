@@ -225,7 +225,8 @@ def test_init_from_an_exported_file_starts_from_what_it_computes_and_keeps_its_n
     assert state["config"]["frozen_norm"] is True
     assert torch.equal(state["model"]["expand_bn.running_mean"], torch.zeros(16))  # statistics never updated
     x = np.random.default_rng(4).normal(size=(40, learned.IN_CHANNELS)).astype(np.float32)
-    assert np.abs(learned.load_lifter(str(out / tl.EXPORT)).forward(x) - learned.load_lifter(exported).forward(x)).max() > 1e-4
+    tuned = learned.load_lifter(str(out / tl.EXPORT)).forward(x)
+    assert np.abs(tuned - learned.load_lifter(exported).forward(x)).max() > 1e-4  # and it learned
     with pytest.raises(DanceError, match="filter widths"):
         monkeypatch.setattr(tl, "init_network", real_init)
         tl.run(parser.parse_args(["train", "lifter", "--data", "fixture", "--out", str(tmp_path / "w"), "--channels",
