@@ -242,12 +242,14 @@ def make_pair(sequence, rng, length, out_frames, max_yaw, noise, speed_range=(0.
 class PairSampler:
     """Batches of training pairs from the training trials of a MocapSet."""
 
-    def __init__(self, mocap, indices, receptive_field, out_frames, max_yaw, noise, kinds=views.VIEW_KINDS):
+    def __init__(self, mocap, indices, receptive_field, out_frames, max_yaw, noise, kinds=views.VIEW_KINDS,
+                 with_planted=False):
         self.mocap, self.indices = mocap, list(indices)
         if not self.indices:
             raise DanceError("no training trials: the motion-capture folder has only held-out trials")
         self.length = receptive_field + out_frames - 1
         self.out_frames, self.max_yaw, self.noise, self.kinds = out_frames, max_yaw, noise, tuple(kinds)
+        self.with_planted = with_planted
         frames = np.array([len(mocap.sequences[i]) for i in self.indices], dtype=np.float64)
         styles = [mocap.styles[i] for i in self.indices]
         style_frames = {s: frames[[k for k, t in enumerate(styles) if t == s]].sum() for s in set(styles)}
@@ -256,15 +258,16 @@ class PairSampler:
         self.weights = weights / weights.sum()
 
     def batch(self, rng, size):
-        """(x (B, length, 48), y (B, out_frames, 25, 3), planted (B, out_frames, 2) bool)."""
+        """(x (B, length, 48), y (B, out_frames, 25, 3), planted (B, out_frames, 2) bool, or None
+        unless the sampler was made with_planted: the test is a third of a batch's time)."""
         xs, ys, planted = [], [], []
         for i in rng.choice(self.indices, size=size, p=self.weights):
-            x, y, _, p = make_pair(self.mocap.sequences[i], rng, self.length, self.out_frames, self.max_yaw,
-                                   self.noise, kinds=self.kinds, with_planted=True)
-            xs.append(x)
-            ys.append(y)
-            planted.append(p)
-        return np.stack(xs), np.stack(ys).astype(np.float32), np.stack(planted)
+            pair = make_pair(self.mocap.sequences[i], rng, self.length, self.out_frames, self.max_yaw,
+                             self.noise, kinds=self.kinds, with_planted=self.with_planted)
+            xs.append(pair[0])
+            ys.append(pair[1])
+            planted.append(pair[3] if self.with_planted else None)
+        return np.stack(xs), np.stack(ys).astype(np.float32), np.stack(planted) if self.with_planted else None
 
 
 def validation_pairs(mocap, receptive_field, out_frames, count=VAL_WINDOWS, seed=12345):
@@ -325,7 +328,8 @@ class LifterTrainer:
         self.model = make_model(config["channels"], self.widths, config["dropout"])
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config["lr"], amsgrad=True)
         self.sampler = PairSampler(mocap, mocap.split("train"), self.rf, config["frames"], config["max_yaw"],
-                                   config["noise"], kinds=config.get("views", views.VIEW_KINDS))
+                                   config["noise"], kinds=config.get("views", views.VIEW_KINDS),
+                                   with_planted=config.get("planted_weight", 0.0) > 0)
         self.val = validation_pairs(mocap, self.rf, config["frames"]) if mocap.split("val") else None
         self.weights = {"bone": config["bone_weight"], "symmetry": config["symmetry_weight"],
                         "velocity": config["velocity_weight"], "feet_velocity": config.get("feet_velocity_weight", 0.0),
@@ -357,7 +361,8 @@ class LifterTrainer:
         for step in range(c["steps_per_epoch"]):
             x, y, planted = self.sampler.batch(rng, c["batch"])
             pred = self.model(torch.from_numpy(x))
-            loss, parts = lifter_loss(torch, pred, torch.from_numpy(y), self.weights, torch.from_numpy(planted))
+            held = None if planted is None else torch.from_numpy(planted)
+            loss, parts = lifter_loss(torch, pred, torch.from_numpy(y), self.weights, held)
             self.optimizer.zero_grad()
             loss.backward()
             self.optimizer.step()

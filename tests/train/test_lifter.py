@@ -282,3 +282,10 @@ def test_planted_term_weighs_a_foot_only_where_the_truth_plants_it(mocap):
     off = tl.lifter_loss(torch, shaky.reshape(1, 6, -1), truth, weights, torch.from_numpy(right_planted))[1]
     assert on["planted_velocity"] > 0.01 and off["planted_velocity"] == pytest.approx(0.0, abs=1e-7)
     assert tl.lifter_loss(torch, shaky.reshape(1, 6, -1), truth, weights)[1]["planted_velocity"] == 0.0
+    # the trainer draws the same pairs with or without the planted test, which it runs only when weighed
+    plain = tl.LifterTrainer(mocap, TINY).sampler
+    weighed = tl.LifterTrainer(mocap, dict(TINY, planted_weight=1.0)).sampler
+    xa, ya, none = plain.batch(np.random.default_rng(5), 3)
+    xb, yb, held = weighed.batch(np.random.default_rng(5), 3)
+    assert none is None and held.shape == (3, TINY["frames"], 2)
+    assert np.array_equal(xa, xb) and np.array_equal(ya, yb)
