@@ -19,8 +19,9 @@ Either way the view's downward look is taken out of the bones (core.lift.perspec
 generator's 2D is seen from above), the pelvis is kept within a human twist of the shoulders (core.lift.twist),
 the joints are rebuilt from the mid-hip with the target skeleton's bone lengths (constant
 over time), knees bent backwards are turned forwards (core.lift.knees), and the joints are
-put on the floor, carried in depth while a foot is planted, and planted feet are locked
-with two-bone IK.
+put on the floor, carried in depth while a foot is planted, planted feet are locked
+with two-bone IK, and a low foot swinging fast between plants is raised to step over the
+floor rather than slide along it.
 """
 
 from dataclasses import dataclass
@@ -136,6 +137,12 @@ class LiftOptions:
     direction_smoothing: float = None
     lock_feet: bool = True
     lock_blend_frames: int = 4
+    # a foot not planted that moves faster than step_speed (torso lengths per second) with its lowest
+    # point under step_clearance (torso lengths) steps over the floor instead of sliding along it, its
+    # sole on an arc peaking at step_clearance, while the other foot can take the weight (step_swinging_feet)
+    step_feet: bool = True
+    step_clearance: float = 0.10
+    step_speed: float = 0.6
     # Depth is invisible in the 2D root: while a foot is planted the body travels toward or
     # away from the camera so that foot stays put (the IK lock then corrects less), and the
     # travel leaks back to the start with this time constant, so a long song stays in place.
@@ -611,6 +618,78 @@ def lock_feet(joints, contacts, target_lengths, options):
     return out
 
 
+# Held-out mocap seen by rig-like cameras (assets/models/lifter.md, "Swinging feet"): of the lifted feet that
+# slid along the floor, three in four were off it in the capture (sole median 0.085 torso lengths up, moving
+# at 3.5 x the skating speed): the floor, which puts the lowest foot on it in every frame, had pulled a
+# swinging foot down.
+STEP_RAMP_S = 1.0 / 6.0  # the arc starts and ends this long before and after the swing
+STEP_SMOOTHING_S = 1.0 / 16.0  # Gaussian sigma on the raise
+SUPPORT_HEIGHTS = (0.02, 0.06)  # torso lengths: the other foot takes the weight fully below the first, not above the second
+REFLOOR_SMOOTHING_S = 1.0 / 12.0  # Gaussian sigma on how far the body comes back down
+MAX_FLOAT = 0.02  # torso lengths: the smoothing may leave the lowest foot this far above where it was
+
+
+def step_swinging_feet(joints, contacts, target_lengths, fps, options):
+    """Feet that swing fast low over the floor step over it instead. A foot is swinging
+    where it is not planted, its lowest point is under options.step_clearance torso lengths
+    and it moves faster than options.step_speed along the floor (the faster of its steps into
+    and out of the frame). Over each swing and STEP_RAMP_S either side its lowest point is
+    raised (never lowered) to an arc peaking at step_clearance, by as much as the other foot
+    can take the weight (fully while that one is within SUPPORT_HEIGHTS[0] of the floor, not at
+    all above SUPPORT_HEIGHTS[1]: a foot that is the dance's only support stays on the floor).
+    The ankle is reached by two-bone IK (bone lengths exact), the heel and toes move with it,
+    planted frames do not move. Then the body comes back down by what the steps took its
+    lowest foot up (smoothed: never below the floor, at most MAX_FLOAT above where it was),
+    so the other foot stands on it."""
+    out = joints.copy()
+    n = len(joints)
+    if n < 2:
+        return out
+    torso = target_lengths[_bone("Neck", "MidHip")]
+    clearance = options.step_clearance * torso
+    ramp = max(1, int(round(STEP_RAMP_S * fps)))
+    full, none = (h * torso for h in SUPPORT_HEIGHTS)
+    sides = ("left", "right")
+    for k, side in enumerate(sides):
+        foot = list(FOOT_JOINTS[side])
+        hip, knee, ankle = LEG_CHAINS[side]
+        low = joints[:, foot, 2].min(axis=1)
+        step = np.linalg.norm(np.diff(joints[:, foot, :2].mean(axis=1), axis=0), axis=-1) * fps
+        speed = np.maximum(np.concatenate([step[:1], step]), np.concatenate([step, step[-1:]]))
+        swinging = ~contacts[:, k] & (low < clearance) & (speed > options.step_speed * torso)
+        raise_by = np.zeros(n)
+        for a, b in _spans(swinging):
+            frames = np.arange(max(0, a - ramp), min(n, b + ramp))
+            arc = clearance * np.sin(np.pi * (frames - (a - ramp) + 1) / float(b - a + 2 * ramp + 1)) ** 2
+            raise_by[frames] = np.maximum(raise_by[frames], arc - low[frames])
+        other_low = joints[:, list(FOOT_JOINTS[sides[1 - k]]), 2].min(axis=1)
+        support = _smoothstep((none - other_low) / (none - full))
+        raise_by = gaussian_smooth(raise_by, STEP_SMOOTHING_S * fps) * gaussian_smooth(support, STEP_SMOOTHING_S * fps)
+        raise_by[contacts[:, k]] = 0.0
+        rows = np.nonzero(raise_by > 0)[0]
+        if not len(rows):
+            continue
+        target = joints[rows, ankle].copy()
+        target[:, 2] += raise_by[rows]
+        la, lb = target_lengths[BONE_OF[(hip, knee)]], target_lengths[BONE_OF[(knee, ankle)]]
+        new_knee, new_ankle = two_bone_ik(joints[rows, hip], joints[rows, knee], joints[rows, ankle], target, la, lb)
+        moved = new_ankle - joints[rows, ankle]
+        out[rows, knee] = new_knee
+        out[rows, ankle] = new_ankle
+        for j in foot[1:]:
+            out[rows, j] = joints[rows, j] + moved
+    feet = list(FOOT_JOINTS["left"] + FOOT_JOINTS["right"])
+    up = out[:, feet, 2].min(axis=1) - joints[:, feet, 2].min(axis=1)
+    down = np.clip(gaussian_smooth(up, REFLOOR_SMOOTHING_S * fps), up - MAX_FLOAT * torso, up)
+    out[..., 2] -= down[:, None]
+    return out
+
+
+def _smoothstep(x):
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
 DIRECTION_SMOOTHING = {"heuristic": 0.08, "learned": 0.04}
 
 
@@ -701,8 +780,11 @@ def lift(poses, target_lengths, fps, options=None, data_lengths=None):
         if options.travel_depth:
             joints = travel_in_depth(joints, contacts, fps, options.depth_leak_s)
         joints = lock_feet(joints, contacts, target_lengths, options)
-        if options.fold_knees:  # the IK bends a near-straight knee from its old side, a hair behind at times
-            joints = fold_knees_forward(joints)
+    if options.step_feet:
+        joints = step_swinging_feet(joints, contacts, target_lengths, fps, options)
+    if options.fold_knees and (options.lock_feet or options.step_feet):
+        # the IK bends a near-straight knee from its old side, a hair behind at times
+        joints = fold_knees_forward(joints)
     return Lifted(joints=joints, contacts=contacts, signs=signs)
 
 

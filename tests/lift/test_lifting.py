@@ -9,6 +9,7 @@ from lift.dances import FPS, synthetic_dance
 from core.errors import DanceError
 from core.lift import lifting
 from core.lift.lifting import DEFAULT_REST_JOINTS, J, LiftOptions, bone_lengths, lift, project
+from core.metrics.feet import foot_sliding_3d
 
 HEURISTIC = "heuristic"
 
@@ -193,3 +194,91 @@ def test_planted_feet_are_those_on_the_floor_not_those_held_above_it():
     locked = lifting.lock_feet(joints, learned, bone_lengths(rest), LiftOptions())
     assert np.allclose(locked[:, left], joints[:, left])  # the raised foot is not pulled down
     assert np.ptp(locked[:, lifting.FOOT_JOINTS["right"][0], 0]) < 0.01 * np.ptp(joints[:, right[0], 0])
+
+
+def _standing(n):
+    rest = DEFAULT_REST_JOINTS - [0.0, 0.0, DEFAULT_REST_JOINTS[:, 2].min()]
+    rest = rest.copy()
+    rest[[J["LKnee"], J["RKnee"]], 1] -= 0.08  # legs a little bent, so the IK can reach
+    return rest, np.repeat(rest[None], n, axis=0).astype(np.float64)
+
+
+def _swing_left_leg(joints, degrees):
+    """The left leg (knee, ankle, foot) turned forwards about the left hip's sideways axis by `degrees` (N,)."""
+    out = joints.copy()
+    hip = joints[:, J["LHip"]]
+    angle = np.radians(degrees)[:, None]
+    for name in ("LKnee", "LAnkle", "LBigToe", "LSmallToe", "LHeel"):
+        rel = joints[:, J[name]] - hip
+        y = rel[:, 1:2] * np.cos(angle) + rel[:, 2:3] * np.sin(angle)
+        z = -rel[:, 1:2] * np.sin(angle) + rel[:, 2:3] * np.cos(angle)
+        out[:, J[name], 1:] = hip[:, 1:] + np.concatenate([y, z], axis=1)
+    return out
+
+
+def test_a_foot_swinging_fast_along_the_floor_steps_over_it():
+    """The left leg swings from 12 degrees back to 12 forward in 10 frames (its foot within the floor band
+    of the sliding metric at over 2 torso lengths a second) between two plants, the right stands planted
+    on the floor: the sweep is raised on an arc (highest mid-swing, at step_clearance, eased at the
+    ends), the leg keeps its lengths, and nothing planted moves."""
+    n, fps = 40, 24.0
+    rest, standing = _standing(n)
+    torso = float(lifting.torso_length(rest[None])[0])
+    left, right = list(lifting.FOOT_JOINTS["left"]), list(lifting.FOOT_JOINTS["right"])
+    standing[:, [J["LKnee"]] + left, 2] += 0.015  # so that swinging back does not take its heel under the floor
+    phase = np.clip((np.arange(n) - 15) / 10.0, 0.0, 1.0)
+    joints = _swing_left_leg(standing, -12.0 + 24.0 * (3 * phase ** 2 - 2 * phase ** 3))
+    contacts = np.zeros((n, 2), dtype=bool)
+    contacts[:, 1] = True
+    contacts[:14, 0] = contacts[27:, 0] = True
+    lengths = bone_lengths(standing[0])
+    step = np.abs(np.diff(joints[:, left, 1].mean(axis=1))) * fps
+    assert step.max() > 2 * torso and joints[17:24, left, 2].min() < 0.05 * torso
+    assert joints[:, left, 2].min() >= 0 and np.allclose(joints[:, right, 2].min(axis=1), 0.0)
+    out = lifting.step_swinging_feet(joints, contacts, lengths, fps, LiftOptions())
+    sole = out[:, left, 2].min(axis=1)
+    assert sole[17:24].min() > 0.05 * torso  # off the floor for the whole fast part
+    assert 0.09 * torso < sole.max() < 0.11 * torso
+    assert 19 <= int(np.argmax(sole)) <= 21  # the arc peaks mid-swing
+    assert np.abs(np.diff(sole)).max() < 0.4 * sole.max()  # eased: no jump onto the arc
+    assert np.allclose(out[contacts[:, 0]][:, left], joints[contacts[:, 0]][:, left])
+    assert np.allclose(out[:, right], joints[:, right])
+    assert np.allclose(bone_lengths(out), lengths[None], atol=1e-6)
+    # the same swing over 3 s is slow enough to pass for a glide the floor may carry: left alone
+    slow = _swing_left_leg(standing[:1].repeat(72, axis=0), -12.0 + 24.0 * np.linspace(0.0, 1.0, 72))
+    unplanted = np.zeros((72, 2), dtype=bool)
+    assert np.allclose(lifting.step_swinging_feet(slow, unplanted, lengths, fps, LiftOptions()), slow)
+
+
+def test_a_swinging_foot_with_no_other_to_stand_on_stays_on_the_floor():
+    """The same swing with the right foot held 0.2 torso lengths up: the left is the only foot near the
+    floor, so stepping it would float the dancer; it stays on the floor."""
+    n, fps = 40, 24.0
+    rest, standing = _standing(n)
+    torso = float(lifting.torso_length(rest[None])[0])
+    left, right = list(lifting.FOOT_JOINTS["left"]), list(lifting.FOOT_JOINTS["right"])
+    standing[:, [J["LKnee"]] + left, 2] += 0.015
+    standing[:, [J["RKnee"]] + right, 2] += 0.2 * torso
+    phase = np.clip((np.arange(n) - 15) / 10.0, 0.0, 1.0)
+    joints = _swing_left_leg(standing, -12.0 + 24.0 * (3 * phase ** 2 - 2 * phase ** 3))
+    joints[..., 2] -= joints[:, left, 2].min(axis=1)[:, None]  # the lowest foot on the floor, as lift() puts it
+    unplanted = np.zeros((n, 2), dtype=bool)
+    out = lifting.step_swinging_feet(joints, unplanted, bone_lengths(standing[0]), fps, LiftOptions())
+    assert np.allclose(out[:, left, 2].min(axis=1), 0.0)
+    assert np.allclose(out[:, left, :2], joints[:, left, :2], atol=1e-3)
+
+
+def test_lift_steps_feet_only_when_asked():
+    truth = synthetic_dance(n=240, seed=11)
+    poses = project(truth)
+    lengths = bone_lengths(DEFAULT_REST_JOINTS)
+    sliding = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC, step_feet=False))
+    stepping = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC))
+    slid = foot_sliding_3d(sliding.joints, FPS)
+    stepped = foot_sliding_3d(stepping.joints, FPS)
+    assert slid["skating_frames"] > 10
+    assert stepped["skating_frames"] < 0.3 * slid["skating_frames"], (slid, stepped)
+    assert np.allclose(bone_lengths(stepping.joints), lengths[None], atol=1e-6)
+    torso = float(lifting.torso_length(DEFAULT_REST_JOINTS[None])[0])
+    assert np.all(stepping.foot_height <= sliding.foot_height + lifting.MAX_FLOAT * torso + 1e-9)  # no flying
+    assert np.all(stepping.foot_height >= sliding.foot_height - 1e-9)  # nor sinking
