@@ -24,7 +24,7 @@ with two-bone IK, and a low foot swinging fast between plants is raised to step 
 floor rather than slide along it.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -126,6 +126,10 @@ class LiftOptions:
     # method's own, CONTACT_HEIGHT) and it moves slower than contact_speed (torso lengths per second)
     contact_height: float = None
     contact_speed: float = 1.2
+    # seconds (Gaussian sigma) on how far each frame is moved to put its lowest foot on the floor
+    # (None or 0: not smoothed, the lowest foot on the floor in every frame); a foot the smoothing
+    # leaves under the floor is raised onto it, one it leaves above stays (at most MAX_FLOOR_FLOAT)
+    floor_smoothing_s: float = 1.0 / 16.0
     # Off by default: the lowest foot is on the floor in every frame. Generated 2D
     # poses bob up and down, and that is rarely a real jump.
     keep_jumps: bool = False
@@ -471,10 +475,20 @@ def _box_smooth(x, width):
     return np.convolve(padded, kernel, mode="valid")
 
 
+# torso lengths: the smoothed floor leaves the lowest foot at most this far above the floor, and at most
+# this far under it (lift() raises it back onto it; a sink of 0.08 held the jerk down best, a float of 0.04
+# keeps the feet on the floor at the cost of a little of it)
+MAX_FLOOR_FLOAT = 0.04
+MAX_FLOOR_SINK = 0.08
+
+
 def place_on_floor(joints, fps, torso, options):
     """Shift each frame vertically so the lowest foot touches z = 0, except while the
     feet are clearly above the running floor line for a short time (a jump keeps its
-    height, up to max_jump)."""
+    height, up to max_jump). With options.floor_smoothing_s the shift is Gaussian-smoothed
+    and held within MAX_FLOOR_FLOAT above and MAX_FLOOR_SINK under the unsmoothed one (torso
+    lengths): the lowest foot may end a little above the floor or under it (lift() raises it
+    back onto it)."""
     feet = list(FOOT_JOINTS["left"] + FOOT_JOINTS["right"])
     low = joints[:, feet, 2].min(axis=1)
     window = max(3, int(round(2.0 * fps)) | 1)
@@ -486,8 +500,36 @@ def place_on_floor(joints, fps, torso, options):
     if not options.keep_jumps:
         lift[:] = 0.0
     shift = lift - low  # lowest foot ends at `lift` (0 when grounded)
+    if options.floor_smoothing_s:
+        # the per-frame shift follows the lifted feet's height noise and doubled the hip's vertical
+        # jerk (held-out mocap: 191 against the capture's 79 torso lengths / s^3; smoothed 110)
+        smooth = gaussian_smooth(shift, options.floor_smoothing_s * fps)
+        shift = np.clip(smooth, shift - MAX_FLOOR_SINK * torso, shift + MAX_FLOOR_FLOAT * torso)
     out = joints.copy()
     out[:, :, 2] += shift[:, None]
+    return out
+
+
+def raise_feet_onto_floor(joints, target_lengths):
+    """Each foot whose lowest point is under z = 0 is raised onto it (two-bone IK for the
+    knee and ankle, the heel and toes moved with the ankle; bone lengths exact)."""
+    out = joints.copy()
+    for side in ("left", "right"):
+        foot = list(FOOT_JOINTS[side])
+        hip, knee, ankle = LEG_CHAINS[side]
+        under = -np.minimum(out[:, foot, 2].min(axis=1), 0.0)
+        rows = np.nonzero(under > 0)[0]
+        if not len(rows):
+            continue
+        target = out[rows, ankle].copy()
+        target[:, 2] += under[rows]
+        la, lb = target_lengths[BONE_OF[(hip, knee)]], target_lengths[BONE_OF[(knee, ankle)]]
+        new_knee, new_ankle = two_bone_ik(out[rows, hip], out[rows, knee], out[rows, ankle], target, la, lb)
+        moved = new_ankle - out[rows, ankle]
+        out[rows, knee] = new_knee
+        out[rows, ankle] = new_ankle
+        for j in foot[1:]:
+            out[rows, j] += moved
     return out
 
 
@@ -624,9 +666,7 @@ def lock_feet(joints, contacts, target_lengths, options):
 # swinging foot down.
 STEP_RAMP_S = 1.0 / 6.0  # the arc starts and ends this long before and after the swing
 STEP_SMOOTHING_S = 1.0 / 16.0  # Gaussian sigma on the raise
-SUPPORT_HEIGHTS = (0.02, 0.06)  # torso lengths: the other foot takes the weight fully below the first, not above the second
-REFLOOR_SMOOTHING_S = 1.0 / 12.0  # Gaussian sigma on how far the body comes back down
-MAX_FLOAT = 0.02  # torso lengths: the smoothing may leave the lowest foot this far above where it was
+SUPPORT_HEIGHTS = (0.01, 0.04)  # torso lengths: the other foot takes the weight fully below the first, not above the second
 
 
 def step_swinging_feet(joints, contacts, target_lengths, fps, options):
@@ -638,9 +678,8 @@ def step_swinging_feet(joints, contacts, target_lengths, fps, options):
     can take the weight (fully while that one is within SUPPORT_HEIGHTS[0] of the floor, not at
     all above SUPPORT_HEIGHTS[1]: a foot that is the dance's only support stays on the floor).
     The ankle is reached by two-bone IK (bone lengths exact), the heel and toes move with it,
-    planted frames do not move. Then the body comes back down by what the steps took its
-    lowest foot up (smoothed: never below the floor, at most MAX_FLOAT above where it was),
-    so the other foot stands on it."""
+    planted frames do not move. The body stays where it is: where the swinging foot was the
+    lowest, the dancer is off the floor by at most the other foot's height (a light step)."""
     out = joints.copy()
     n = len(joints)
     if n < 2:
@@ -678,10 +717,6 @@ def step_swinging_feet(joints, contacts, target_lengths, fps, options):
         out[rows, ankle] = new_ankle
         for j in foot[1:]:
             out[rows, j] = joints[rows, j] + moved
-    feet = list(FOOT_JOINTS["left"] + FOOT_JOINTS["right"])
-    up = out[:, feet, 2].min(axis=1) - joints[:, feet, 2].min(axis=1)
-    down = np.clip(gaussian_smooth(up, REFLOOR_SMOOTHING_S * fps), up - MAX_FLOAT * torso, up)
-    out[..., 2] -= down[:, None]
     return out
 
 
@@ -774,15 +809,20 @@ def lift(poses, target_lengths, fps, options=None, data_lengths=None):
     joints = build_joints(u, target_lengths, root)
     if options.fold_knees:
         joints = fold_knees_forward(joints)
+    # contacts are found with the lowest foot on the floor in every frame; the body then takes
+    # the smoothed floor, which the lock puts the planted feet back onto
+    contacts = detect_contacts(place_on_floor(joints, fps, torso_t, replace(options, floor_smoothing_s=None)),
+                               fps, torso_t, options)
     joints = place_on_floor(joints, fps, torso_t, options)
-    contacts = detect_contacts(joints, fps, torso_t, options)
     if options.lock_feet:
         if options.travel_depth:
             joints = travel_in_depth(joints, contacts, fps, options.depth_leak_s)
         joints = lock_feet(joints, contacts, target_lengths, options)
     if options.step_feet:
         joints = step_swinging_feet(joints, contacts, target_lengths, fps, options)
-    if options.fold_knees and (options.lock_feet or options.step_feet):
+    if options.floor_smoothing_s:
+        joints = raise_feet_onto_floor(joints, target_lengths)
+    if options.fold_knees and (options.lock_feet or options.step_feet or options.floor_smoothing_s):
         # the IK bends a near-straight knee from its old side, a hair behind at times
         joints = fold_knees_forward(joints)
     return Lifted(joints=joints, contacts=contacts, signs=signs)

@@ -72,7 +72,11 @@ def test_learned_keeps_target_lengths_faces_the_camera_and_never_flips(dance):
 def test_learned_output_stands_on_the_floor_with_locked_feet():
     truth = synthetic_dance(n=240, seed=5)
     lifted = lift(project(truth), LENGTHS, FPS)
-    assert np.abs(lifted.foot_height).max() < 0.02
+    torso = float(lifting.torso_length(lifting.DEFAULT_REST_JOINTS[None])[0])
+    # on the floor, or a little above it where the smoothed floor or a step leaves it
+    assert lifted.foot_height.min() > -1e-6
+    assert lifted.foot_height.max() <= (lifting.MAX_FLOOR_FLOAT + lifting.SUPPORT_HEIGHTS[1]) * torso
+    assert np.median(lifted.foot_height) < 1e-6
     assert lifted.contacts.any()
     assert np.allclose(bone_lengths(lifted.joints), LENGTHS[None], atol=1e-6)
 

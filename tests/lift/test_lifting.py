@@ -86,13 +86,17 @@ def test_feet_on_floor_and_jumps_keep_their_height():
     truth[..., 2] += jump[:, None]
     poses = project(truth)
     lengths = bone_lengths(DEFAULT_REST_JOINTS)
-    lifted = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC, keep_jumps=True))
+    exact = dict(floor_smoothing_s=None, step_feet=False)  # the lowest foot on the floor in every frame
+    lifted = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC, keep_jumps=True, **exact))
     low = lifted.foot_height
     assert np.abs(low[:90]).max() < 0.02 and np.abs(low[140:]).max() < 0.02
     assert low[109] > 0.15  # the jump's apex is in the air
     assert low.min() > -0.02
-    grounded = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC)).foot_height  # default: always on the floor
+    grounded = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC, **exact)).foot_height  # no jumps kept
     assert np.abs(grounded).max() < 0.02
+    # the default floor, smoothed, keeps the jump's apex in the air too
+    smoothed = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC, keep_jumps=True)).foot_height
+    assert smoothed[109] > 0.15 and smoothed.min() > -1e-6
 
 
 def test_foot_locking_stops_planted_feet_sliding():
@@ -280,5 +284,33 @@ def test_lift_steps_feet_only_when_asked():
     assert stepped["skating_frames"] < 0.3 * slid["skating_frames"], (slid, stepped)
     assert np.allclose(bone_lengths(stepping.joints), lengths[None], atol=1e-6)
     torso = float(lifting.torso_length(DEFAULT_REST_JOINTS[None])[0])
-    assert np.all(stepping.foot_height <= sliding.foot_height + lifting.MAX_FLOAT * torso + 1e-9)  # no flying
+    # off the floor by at most what the other foot may stand above it and still take the weight
+    assert np.all(stepping.foot_height <= sliding.foot_height + (lifting.SUPPORT_HEIGHTS[1] + 0.01) * torso)
     assert np.all(stepping.foot_height >= sliding.foot_height - 1e-9)  # nor sinking
+
+
+def test_the_smoothed_floor_stops_the_body_bobbing_and_keeps_the_feet_on_the_floor():
+    """A dancer standing still whose feet jitter up and down in the 2D (as lifted depth noise moves the lowest
+    foot's height from frame to frame): the floor under the lowest foot in every frame moved the whole body up
+    and down with the noise. The default floor is smoothed: the hip's vertical jerk falls by over a quarter, no foot
+    goes under the floor, none floats more than MAX_FLOOR_FLOAT, and planted feet stand on it."""
+    n = 240
+    rest = DEFAULT_REST_JOINTS - [0.0, 0.0, DEFAULT_REST_JOINTS[:, 2].min()]
+    truth = np.repeat(rest[None], n, axis=0)
+    truth[:, [J["LWrist"], J["RWrist"]], 2] += 0.1 * np.sin(np.arange(n) / FPS * 2 * np.pi)[:, None]  # arms wave
+    poses = project(truth)
+    rng = np.random.default_rng(1)
+    for side in ("left", "right"):
+        poses[:, list(lifting.FOOT_JOINTS[side]), 1] += rng.normal(0, 0.01, (n, 1))
+    lengths = bone_lengths(rest)
+    torso = float(lifting.torso_length(rest[None])[0])
+    exact = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC, floor_smoothing_s=None))
+    smooth = lift(poses, lengths, FPS, LiftOptions(method=HEURISTIC))
+    jerk = lambda joints: np.abs(np.diff(joints[:, J["MidHip"], 2], 3)).mean()
+    assert jerk(smooth.joints) < 0.75 * jerk(exact.joints), (jerk(smooth.joints), jerk(exact.joints))
+    low = smooth.foot_height
+    assert low.min() > -1e-6 and low.max() <= (lifting.MAX_FLOOR_FLOAT + 1e-6) * torso
+    for k, side in enumerate(("left", "right")):
+        sole = smooth.joints[:, list(lifting.FOOT_JOINTS[side]), 2].min(axis=1)
+        assert smooth.contacts[:, k].mean() > 0.5 and np.abs(sole[smooth.contacts[:, k]]).max() < 1e-3  # a straight leg: within a mm
+    assert np.allclose(bone_lengths(smooth.joints), lengths[None], atol=1e-6)
