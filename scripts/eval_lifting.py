@@ -5,6 +5,7 @@
         [--views front,yaw+30,yaw-45,ortho] [--methods learned,heuristic] [--trials 05_03,...]
         [--dance /tmp/d.npz ...] [--sheet assets/models/lifter_contact_sheet.png] [--yaw-plot PNG]
         [--option NAME=VALUE ...] [--bench 180] [--json OUT.json]
+        [--floor-styles ballet,pop,salsa [--floor-seeds 4] [--floor-seconds 20]] [--no-mocap]
 
 Held-out trials (default: the GAN's validation split, never trained on): each whole trial
 at 24 fps, seen by each view (perspective 5 m at 5 deg elevation, yaw 0 / +30 / -45 from
@@ -19,7 +20,11 @@ bone-length CV, 3D foot skating as the speed of the feet the mocap has planted
 (core.lift.quality.planted_foot_speed, torso lengths per second, the mocap's own beside it)
 and as core.metrics.feet's skating ratio (its contact test rarely fires on mocap, whose
 soles float; the lifted feet stand on z = 0), torso yaw error and jitter (degrees, per
-frame; the mocap's own jitter beside it).
+frame; the mocap's own jitter beside it). A second table says how the lifted feet meet the
+floor: the share of low heel-or-toe foot-frames that slide (core.metrics.feet.foot_sliding_3d;
+the mocap on its own floor), the hip's vertical jerk (the mocap's and its 2D mid-hip's beside
+it), frames with no foot within 1 cm of the floor and the lowest foot's 99th percentile.
+--floor-styles measures the same on generated dances (--floor-seeds x --floor-seconds per style).
 
 Generated dances (--dance, `python -m core generate` output): torso yaw over the song
 (percentiles; share of frames facing the camera), agreement with the facing the 2D shows,
@@ -40,7 +45,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from core.data.camera import Camera  # noqa: E402
 from core.lift import lifting, quality, views  # noqa: E402
 from core.lift.mocap import load_mocap  # noqa: E402
-from core.metrics.feet import foot_skating_3d  # noqa: E402
+from core.metrics.feet import foot_skating_3d, foot_sliding_3d  # noqa: E402
 from core.metrics.lifting_error import depth_flip_rate, mpjpe, pa_mpjpe  # noqa: E402
 from core.metrics.smoothness import bone_length_cv  # noqa: E402
 from core.skeleton import EDGES, MID_HIP  # noqa: E402
@@ -54,7 +59,11 @@ EVAL_VIEWS = {
     "ortho": ("orthographic", 0.0, 0.0, 10.0),
 }
 METRICS = ("mpjpe_mm", "mpjpe_scaled_mm", "pa_mpjpe_mm", "wrong_depth_order", "flips_per_s", "bone_cv",
-           "planted_speed", "foot_skating", "yaw_error_deg", "yaw_jitter_deg", "foot_pitch_deg")
+           "planted_speed", "foot_skating", "yaw_error_deg", "yaw_jitter_deg", "foot_pitch_deg",
+           "foot_sliding", "hip_height_jerk", "off_floor", "off_floor_p99_cm")
+TRUTH_METRICS = ("planted_speed", "foot_skating", "yaw_jitter_deg", "flips_per_s", "bone_cv", "foot_pitch_deg",
+                 "foot_sliding", "hip_height_jerk", "root_2d_jerk")
+SLIDING_BANDS = (0.05, 0.12)  # torso lengths: core.metrics' contact band, and one above the step's arcs
 
 
 def eval_view(name, joints):
@@ -87,22 +96,47 @@ def measure(pred, truth, fps, planted):
         "yaw_error_deg": quality.yaw_error(pred, truth),
         "yaw_jitter_deg": quality.yaw_jitter(pred),
         "foot_pitch_deg": float(np.median(quality.foot_pitch(pred))),
+        **floor_measures(pred, fps),
     }
 
 
-def truth_measures(truth, fps, planted):
+def floor_measures(joints, fps):
+    """How a lifted dancer meets the floor (z = 0): the share of low heel-or-toe foot-frames that
+    slide (core.metrics.feet.foot_sliding_3d), the hip's vertical jerk (torso lengths / s^3), the
+    share of frames with no foot within 1 cm of the floor and the lowest foot's 99th percentile."""
+    share, p99 = quality.off_floor(joints)
+    return {**sliding(joints, fps), "hip_height_jerk": quality.hip_height_jerk(joints, fps),
+            "off_floor": share, "off_floor_p99_cm": 100 * p99}
+
+
+def sliding(joints, fps, height=SLIDING_BANDS[0], key="foot_sliding", ground=0.0):
+    found = foot_sliding_3d(joints, fps, height=height, ground=ground)
+    return {key: found["ratio"], key + "_contacts": found["contact_frames"]}
+
+
+def truth_measures(truth, fps, planted, poses):
     return {"planted_speed": quality.planted_foot_speed(truth, planted, fps),
             "foot_skating": foot_skating_3d(truth, fps, ground="auto")["ratio"],
             "yaw_jitter_deg": quality.yaw_jitter(truth), "flips_per_s": quality.depth_flips_per_second(truth, fps),
-            "bone_cv": bone_length_cv(truth), "foot_pitch_deg": float(np.median(quality.foot_pitch(truth)))}
+            "bone_cv": bone_length_cv(truth), "foot_pitch_deg": float(np.median(quality.foot_pitch(truth))),
+            # the capture on its own floor (its markers float), and its 2D mid-hip's bob in the view
+            **sliding(truth, fps, ground="auto"),
+            "hip_height_jerk": quality.hip_height_jerk(truth, fps),
+            "root_2d_jerk": quality.height_jerk(poses[:, MID_HIP, 1], fps)}
+
+
+# what a pooled figure is weighted by, where not by frames: a ratio by its own denominator
+WEIGHTED_BY = {"planted_speed": "planted", "foot_sliding": "foot_sliding_contacts",
+               "foot_sliding_wide": "foot_sliding_wide_contacts"}
 
 
 def pooled(rows, keys):
-    """Frame-weighted means (planted-foot speeds weighted by planted frames; nan skipped)."""
+    """Frame-weighted means (planted-foot speeds weighted by planted frames, sliding shares by
+    low foot-frames; nan skipped)."""
     out = {}
     for k in keys:
         values = np.array([r[k] for r in rows], dtype=np.float64)
-        weights = np.array([r["planted" if k == "planted_speed" else "frames"] for r in rows], dtype=np.float64)
+        weights = np.array([r[WEIGHTED_BY.get(k, "frames")] for r in rows], dtype=np.float64)
         keep = np.isfinite(values) & (weights > 0)
         out[k] = float(np.average(values[keep], weights=weights[keep])) if keep.any() else float("nan")
     return out
@@ -125,7 +159,7 @@ def evaluate_mocap(args, options):
             lengths = np.median(lifting.bone_lengths(truth), axis=0)
             planted = quality.planted_feet(truth, mocap.fps)
             row = {"trial": mocap.trials[i], "style": mocap.styles[i], "view": view_name, "frames": len(truth),
-                   "planted": int(planted.sum()), "truth": truth_measures(truth, mocap.fps, planted)}
+                   "planted": int(planted.sum()), "truth": truth_measures(truth, mocap.fps, planted, poses)}
             example = {"trial": mocap.trials[i], "truth": truth}
             # a level orthographic view is no camera looking down: nothing to take out
             view_options = {**options, "camera": "level"} if EVAL_VIEWS[view_name][0] == "orthographic" else options
@@ -148,8 +182,7 @@ def evaluate_mocap(args, options):
         sel = [r for r in rows if group in ("all", r["style"])]
         summary[group] = {"frames": int(sum(r["frames"] for r in sel)),
                           "truth": pooled([{**r["truth"], "frames": r["frames"], "planted": r["planted"]} for r in sel],
-                                          ("planted_speed", "foot_skating", "yaw_jitter_deg", "flips_per_s", "bone_cv",
-                                           "foot_pitch_deg"))}
+                                          TRUTH_METRICS)}
         for m in methods:
             summary[group][m] = pooled([{**r[m], "frames": r["frames"], "planted": r["planted"]} for r in sel], METRICS)
     frames = sum(r["frames"] for r in rows)
@@ -173,6 +206,18 @@ def print_summary(summary, methods):
         print(f"| {group} | mocap | - | - | - | - | {t['flips_per_s']:.4f} | {t['bone_cv']:.1e} | "
               f"{t['planted_speed']:.3f} | {t['foot_skating']:.3f} | - | {t['yaw_jitter_deg']:.2f} | "
               f"{t['foot_pitch_deg']:.1f} |")
+    header = ("group", "method", "foot sliding", "hip height jerk", "frames off the floor (> 1 cm)", "lowest foot p99")
+    print("\nOn the floor (sliding: low heel-or-toe foot-frames that slide; jerk: torso lengths / s^3; the mocap on "
+          "its own floor, the 2D mid-hip's jerk in brackets)")
+    print("\n| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for group, s in summary.items():
+        for m in methods:
+            r = s[m]
+            print(f"| {group} | {m} | {r['foot_sliding']:.3f} | {r['hip_height_jerk']:.0f} | {100 * r['off_floor']:.1f} % | "
+                  f"{r['off_floor_p99_cm']:.1f} cm |")
+        t = s["truth"]
+        print(f"| {group} | mocap | {t['foot_sliding']:.3f} | {t['hip_height_jerk']:.0f} ({t['root_2d_jerk']:.0f}) | - | - |")
 
 
 def evaluate_dance(path, methods, options, weights):
@@ -299,6 +344,52 @@ def generated_by_style(styles, seconds, seed, methods, options, weights):
     return out
 
 
+def generated_floor(styles, seeds, seconds, methods, options, weights):
+    """floor_measures of generated dances lifted whole (the shipped generator, `seconds` per
+    style and seed, no music: one style throughout), pooled by frames over seeds per style; with
+    the sliding at the wider band and the 2D mid-hip's jerk beside the lifted hip's."""
+    from core.cli.generate import load_generator
+    from core.motion.generate import generate_dance
+    from core.music.timeline import Segment
+
+    runtime = load_generator()
+    lengths = lifting.bone_lengths(lifting.DEFAULT_REST_JOINTS)
+    out = {}
+    for style in styles:
+        rows = []
+        for seed in range(seeds):
+            dance = generate_dance(runtime, seconds, seed, [Segment(0.0, seconds, style)])
+            row = {"frames": len(dance.poses), "root_2d_jerk": quality.height_jerk(dance.poses[:, MID_HIP, 1], dance.fps)}
+            for m in methods:
+                joints = lift_with(m, dance.poses, lengths, dance.fps, options, weights)[0].joints
+                row[m] = {**floor_measures(joints, dance.fps),
+                          **sliding(joints, dance.fps, SLIDING_BANDS[1], "foot_sliding_wide")}
+            rows.append(row)
+        out[style] = {"frames": sum(r["frames"] for r in rows), "seeds": seeds,
+                      "root_2d_jerk": pooled(rows, ("root_2d_jerk",))["root_2d_jerk"]}
+        for m in methods:
+            out[style][m] = pooled([{**r[m], "frames": r["frames"]} for r in rows],
+                                   ("foot_sliding", "foot_sliding_wide", "hip_height_jerk", "off_floor", "off_floor_p99_cm"))
+            for key in ("foot_sliding_contacts", "foot_sliding_wide_contacts"):
+                out[style][m][key] = int(sum(r[m][key] for r in rows))
+    return out
+
+
+def print_generated_floor(result, methods, seconds):
+    print(f"\nGenerated dances on the floor ({seconds:g} s per style and seed, lifted whole; sliding at the "
+          f"{SLIDING_BANDS[0]} and {SLIDING_BANDS[1]} torso-length bands; jerk in torso lengths / s^3)")
+    header = ("style", "method", "foot sliding", f"sliding, {SLIDING_BANDS[1]} band", "hip height jerk (2D mid-hip)",
+              "frames off the floor (> 1 cm)", "lowest foot p99")
+    print("\n| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for style, s in result.items():
+        for m in methods:
+            r = s[m]
+            print(f"| {style} ({s['seeds']} seeds) | {m} | {r['foot_sliding']:.3f} | {r['foot_sliding_wide']:.3f} | "
+                  f"{r['hip_height_jerk']:.0f} ({s['root_2d_jerk']:.0f}) | {100 * r['off_floor']:.1f} % | "
+                  f"{r['off_floor_p99_cm']:.1f} cm |")
+
+
 def benchmark(seconds, methods, options, weights, repeats=5):
     """Median wall time of lifting a generated `seconds`-long dance (24 fps, shipped
     generator, seed 0), the weights already loaded (the add-on keeps them)."""
@@ -333,6 +424,10 @@ def main():
     ap.add_argument("--sheet", default=None, help="write a contact sheet PNG")
     ap.add_argument("--yaw-plot", default=None, help="write a PNG of the first --dance's torso yaw over time")
     ap.add_argument("--dance-styles", default=None, help="for the sheet: generate 20 s per style (comma-separated)")
+    ap.add_argument("--floor-styles", default=None,
+                    help="also generate these styles (comma-separated) and measure how the lifted feet meet the floor")
+    ap.add_argument("--floor-seeds", type=int, default=4, help="seeds per style for --floor-styles (default 4)")
+    ap.add_argument("--floor-seconds", type=float, default=20.0, help="seconds per dance for --floor-styles")
     ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
                     help="override a core.lift.lifting.LiftOptions field, e.g. --option direction_smoothing=0")
     ap.add_argument("--bench", type=float, default=None, metavar="SECONDS",
@@ -371,6 +466,10 @@ def main():
         dances.append({k: v if not isinstance(v, dict) else {kk: vv for kk, vv in v.items() if kk != "joints"}
                        for k, v in result.items()})
     report["dances"] = dances
+    if args.floor_styles:
+        report["generated_floor"] = generated_floor(args.floor_styles.split(","), args.floor_seeds, args.floor_seconds,
+                                                    methods, options, args.weights)
+        print_generated_floor(report["generated_floor"], methods, args.floor_seconds)
     if args.bench:
         report["benchmark"] = benchmark(args.bench, methods, options, args.weights)
     if args.sheet:

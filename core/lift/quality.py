@@ -123,3 +123,32 @@ def foot_pitch(joints):
         sine = -foot[:, 2] / np.maximum(np.linalg.norm(foot, axis=-1), 1e-12)
         out.append(np.degrees(np.arcsin(np.clip(sine, -1.0, 1.0))))
     return np.stack(out, axis=1)
+
+
+def height_jerk(heights, fps):
+    """Mean |third difference| * fps^3 of a (T,) height series: how the body bobs. The lifted
+    mid-hip's height in torso lengths against the 2D mid-hip's (body units are torso lengths)
+    and the capture's shows what the floor adds (lifter card, "The floor made the body bob")."""
+    heights = np.asarray(heights, dtype=np.float64)
+    return float(np.abs(np.diff(heights, n=3)).mean() * fps ** 3) if len(heights) > 3 else float("nan")
+
+
+def hip_height_jerk(joints, fps):
+    """height_jerk of the 3D mid-hip, in torso lengths (the sequence's median torso)."""
+    joints = np.asarray(joints, dtype=np.float64)
+    torso = float(np.median(torso_length(joints)))
+    return height_jerk(joints[:, J["MidHip"], 2] / torso, fps)
+
+
+def lowest_foot_height(joints):
+    """(T,) height over z = 0 of each frame's lowest foot point (ankles, heels, toes), in the
+    joints' units: > 0 where no foot is on the floor."""
+    feet = list(FOOT_JOINTS["left"] + FOOT_JOINTS["right"])
+    return np.asarray(joints, dtype=np.float64)[:, feet, 2].min(axis=1)
+
+
+def off_floor(joints, above=0.01):
+    """Share of frames whose lowest foot point is over `above` (metres) off the floor, and that
+    height's 99th percentile (metres): how often, and how far, a lifted dancer floats."""
+    low = lowest_foot_height(joints)
+    return float((low > above).mean()), float(np.percentile(low, 99))
