@@ -60,9 +60,9 @@ EVAL_VIEWS = {
 }
 METRICS = ("mpjpe_mm", "mpjpe_scaled_mm", "pa_mpjpe_mm", "wrong_depth_order", "flips_per_s", "bone_cv",
            "planted_speed", "foot_skating", "yaw_error_deg", "yaw_jitter_deg", "foot_pitch_deg",
-           "foot_sliding", "hip_height_jerk", "off_floor", "off_floor_p99_cm")
+           "foot_sliding", "low_foot_travel", "hip_height_jerk", "off_floor", "off_floor_p99_cm")
 TRUTH_METRICS = ("planted_speed", "foot_skating", "yaw_jitter_deg", "flips_per_s", "bone_cv", "foot_pitch_deg",
-                 "foot_sliding", "hip_height_jerk", "root_2d_jerk")
+                 "foot_sliding", "low_foot_travel", "hip_height_jerk", "root_2d_jerk")
 SLIDING_BANDS = (0.05, 0.12)  # torso lengths: core.metrics' contact band, and one above the step's arcs
 
 
@@ -105,13 +105,20 @@ def floor_measures(joints, fps):
     slide (core.metrics.feet.foot_sliding_3d), the hip's vertical jerk (torso lengths / s^3), the
     share of frames with no foot within 1 cm of the floor and the lowest foot's 99th percentile."""
     share, p99 = quality.off_floor(joints)
-    return {**sliding(joints, fps), "hip_height_jerk": quality.hip_height_jerk(joints, fps),
-            "off_floor": share, "off_floor_p99_cm": 100 * p99}
+    return {**sliding(joints, fps), "low_foot_travel": quality.low_foot_travel(joints, fps),
+            "hip_height_jerk": quality.hip_height_jerk(joints, fps), "off_floor": share, "off_floor_p99_cm": 100 * p99}
 
 
 def sliding(joints, fps, height=SLIDING_BANDS[0], key="foot_sliding", ground=0.0):
     found = foot_sliding_3d(joints, fps, height=height, ground=ground)
     return {key: found["ratio"], key + "_contacts": found["contact_frames"]}
+
+
+def _on_own_floor(truth):
+    """The capture with its lowest foot's 5th percentile on z = 0 (its markers float)."""
+    out = truth.copy()
+    out[..., 2] -= np.percentile(quality.lowest_foot_height(truth), 5.0)
+    return out
 
 
 def truth_measures(truth, fps, planted, poses):
@@ -121,6 +128,7 @@ def truth_measures(truth, fps, planted, poses):
             "bone_cv": bone_length_cv(truth), "foot_pitch_deg": float(np.median(quality.foot_pitch(truth))),
             # the capture on its own floor (its markers float), and its 2D mid-hip's bob in the view
             **sliding(truth, fps, ground="auto"),
+            "low_foot_travel": quality.low_foot_travel(_on_own_floor(truth), fps),
             "hip_height_jerk": quality.hip_height_jerk(truth, fps),
             "root_2d_jerk": quality.height_jerk(poses[:, MID_HIP, 1], fps)}
 
@@ -190,11 +198,15 @@ def evaluate_mocap(args, options):
     return rows, summary, speed, examples
 
 
+def print_header(header):
+    print("\n| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+
+
 def print_summary(summary, methods):
     header = ("group", "method", "MPJPE", "scaled", "PA-MPJPE", "wrong order", "flips/s", "bone CV",
               "planted foot speed", "foot skate", "yaw err", "yaw jitter", "foot pitch")
-    print("\n| " + " | ".join(header) + " |")
-    print("|" + "---|" * len(header))
+    print_header(header)
     for group, s in summary.items():
         for m in methods:
             r = s[m]
@@ -206,18 +218,20 @@ def print_summary(summary, methods):
         print(f"| {group} | mocap | - | - | - | - | {t['flips_per_s']:.4f} | {t['bone_cv']:.1e} | "
               f"{t['planted_speed']:.3f} | {t['foot_skating']:.3f} | - | {t['yaw_jitter_deg']:.2f} | "
               f"{t['foot_pitch_deg']:.1f} |")
-    header = ("group", "method", "foot sliding", "hip height jerk", "frames off the floor (> 1 cm)", "lowest foot p99")
+    header = ("group", "method", "foot sliding", "low-foot travel", "hip height jerk", "frames off the floor (> 1 cm)",
+              "lowest foot p99")
     print("\nOn the floor (sliding: low heel-or-toe foot-frames that slide; jerk: torso lengths / s^3; the mocap on "
           "its own floor, the 2D mid-hip's jerk in brackets)")
-    print("\n| " + " | ".join(header) + " |")
-    print("|" + "---|" * len(header))
+    print_header(header)
     for group, s in summary.items():
         for m in methods:
             r = s[m]
-            print(f"| {group} | {m} | {r['foot_sliding']:.3f} | {r['hip_height_jerk']:.0f} | {100 * r['off_floor']:.1f} % | "
-                  f"{r['off_floor_p99_cm']:.1f} cm |")
+            print(f"| {group} | {m} | {r['foot_sliding']:.3f} | {r['low_foot_travel']:.3f} | {r['hip_height_jerk']:.0f} | "
+                  f"{100 * r['off_floor']:.1f} % | {r['off_floor_p99_cm']:.1f} cm |")
         t = s["truth"]
-        print(f"| {group} | mocap | {t['foot_sliding']:.3f} | {t['hip_height_jerk']:.0f} ({t['root_2d_jerk']:.0f}) | - | - |")
+        # no off-floor figure for the capture: its markers hold the soles 1-8 cm over its lowest 5 % on most frames
+        print(f"| {group} | mocap | {t['foot_sliding']:.3f} | {t['low_foot_travel']:.3f} | {t['hip_height_jerk']:.0f} "
+              f"({t['root_2d_jerk']:.0f}) | - | - |")
 
 
 def evaluate_dance(path, methods, options, weights):
@@ -369,7 +383,8 @@ def generated_floor(styles, seeds, seconds, methods, options, weights):
                       "root_2d_jerk": pooled(rows, ("root_2d_jerk",))["root_2d_jerk"]}
         for m in methods:
             out[style][m] = pooled([{**r[m], "frames": r["frames"]} for r in rows],
-                                   ("foot_sliding", "foot_sliding_wide", "hip_height_jerk", "off_floor", "off_floor_p99_cm"))
+                                   ("foot_sliding", "foot_sliding_wide", "low_foot_travel", "hip_height_jerk", "off_floor",
+                                    "off_floor_p99_cm"))
             for key in ("foot_sliding_contacts", "foot_sliding_wide_contacts"):
                 out[style][m][key] = int(sum(r[m][key] for r in rows))
     return out
@@ -378,14 +393,15 @@ def generated_floor(styles, seeds, seconds, methods, options, weights):
 def print_generated_floor(result, methods, seconds):
     print(f"\nGenerated dances on the floor ({seconds:g} s per style and seed, lifted whole; sliding at the "
           f"{SLIDING_BANDS[0]} and {SLIDING_BANDS[1]} torso-length bands; jerk in torso lengths / s^3)")
-    header = ("style", "method", "foot sliding", f"sliding, {SLIDING_BANDS[1]} band", "hip height jerk (2D mid-hip)",
+    header = ("style", "method", "foot sliding", f"sliding, {SLIDING_BANDS[1]} band", "low-foot travel",
+              "hip height jerk (2D mid-hip)",
               "frames off the floor (> 1 cm)", "lowest foot p99")
-    print("\n| " + " | ".join(header) + " |")
-    print("|" + "---|" * len(header))
+    print_header(header)
     for style, s in result.items():
         for m in methods:
             r = s[m]
             print(f"| {style} ({s['seeds']} seeds) | {m} | {r['foot_sliding']:.3f} | {r['foot_sliding_wide']:.3f} | "
+                  f"{r['low_foot_travel']:.3f} | "
                   f"{r['hip_height_jerk']:.0f} ({s['root_2d_jerk']:.0f}) | {100 * r['off_floor']:.1f} % | "
                   f"{r['off_floor_p99_cm']:.1f} cm |")
 

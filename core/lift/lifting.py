@@ -126,6 +126,10 @@ class LiftOptions:
     # method's own, CONTACT_HEIGHT) and it moves slower than contact_speed (torso lengths per second)
     contact_height: float = None
     contact_speed: float = 1.2
+    # a foot near the floor while the other is clearly up (over SUPPORT_HEIGHTS[1] torso lengths) is the
+    # dancer's only support and is planted up to this speed (torso lengths per second; None or 0: only
+    # contact_speed): generated 2D carries a standing foot along the floor with the body (ballet most)
+    support_speed: float = 2.0
     # seconds (Gaussian sigma) on how far each frame is moved to put its lowest foot on the floor
     # (None or 0: not smoothed, the lowest foot on the floor in every frame); a foot the smoothing
     # leaves under the floor is raised onto it, one it leaves above stays (at most MAX_FLOOR_FLOAT)
@@ -515,22 +519,26 @@ def raise_feet_onto_floor(joints, target_lengths):
     knee and ankle, the heel and toes moved with the ankle; bone lengths exact)."""
     out = joints.copy()
     for side in ("left", "right"):
-        foot = list(FOOT_JOINTS[side])
-        hip, knee, ankle = LEG_CHAINS[side]
-        under = -np.minimum(out[:, foot, 2].min(axis=1), 0.0)
+        under = -np.minimum(out[:, list(FOOT_JOINTS[side]), 2].min(axis=1), 0.0)
         rows = np.nonzero(under > 0)[0]
-        if not len(rows):
-            continue
-        target = out[rows, ankle].copy()
-        target[:, 2] += under[rows]
-        la, lb = target_lengths[BONE_OF[(hip, knee)]], target_lengths[BONE_OF[(knee, ankle)]]
-        new_knee, new_ankle = two_bone_ik(out[rows, hip], out[rows, knee], out[rows, ankle], target, la, lb)
-        moved = new_ankle - out[rows, ankle]
-        out[rows, knee] = new_knee
-        out[rows, ankle] = new_ankle
-        for j in foot[1:]:
-            out[rows, j] += moved
+        if len(rows):
+            _raise_foot(out, out, rows, side, under[rows], target_lengths)
     return out
+
+
+def _raise_foot(out, joints, rows, side, by, target_lengths):
+    """In out: the `side` foot of `joints` raised by `by` (len(rows),) on `rows`, the knee and
+    ankle by two-bone IK (bone lengths exact), the heel and toes moved with the ankle."""
+    hip, knee, ankle = LEG_CHAINS[side]
+    target = joints[rows, ankle].copy()
+    target[:, 2] += by
+    la, lb = target_lengths[BONE_OF[(hip, knee)]], target_lengths[BONE_OF[(knee, ankle)]]
+    new_knee, new_ankle = two_bone_ik(joints[rows, hip], joints[rows, knee], joints[rows, ankle], target, la, lb)
+    moved = new_ankle - joints[rows, ankle]
+    for j in FOOT_JOINTS[side][1:]:  # before the ankle moves: out may be joints
+        out[rows, j] = joints[rows, j] + moved
+    out[rows, knee] = new_knee
+    out[rows, ankle] = new_ankle
 
 
 # Held-out mocap (assets/models/lifter.md, "Planted feet"): the learned lifter's feet stand within
@@ -545,20 +553,32 @@ def contact_height(options):
     return options.contact_height
 
 
+# torso lengths: the other foot takes the weight fully below the first, not above the second (the
+# swinging-feet step; over the second, a foot near the floor is the only support, see support_speed)
+SUPPORT_HEIGHTS = (0.01, 0.04)
+
+
 def detect_contacts(joints, fps, torso, options):
     """(N, 2) bool: a foot is planted when its lowest point is near the floor and it
-    moves slowly; spans shorter than 3 frames are dropped, gaps of 2 frames filled."""
+    moves slowly (options.contact_speed), or not so slowly (options.support_speed) while the
+    other foot is over SUPPORT_HEIGHTS[1], so this one is the only support; spans shorter than
+    3 frames are dropped, gaps of 2 frames filled."""
     n = joints.shape[0]
     contacts = np.zeros((n, 2), dtype=bool)
+    lowest = [joints[:, list(FOOT_JOINTS[side]), 2].min(axis=1) for side in ("left", "right")]
     for k, side in enumerate(("left", "right")):
         foot = list(FOOT_JOINTS[side])
-        height = joints[:, foot, 2].min(axis=1)
+        height = lowest[k]
         centre = joints[:, foot, :2].mean(axis=1)
         speed = np.zeros(n)
         if n > 1:  # slower of the steps into and out of the frame
             step = np.linalg.norm(np.diff(centre, axis=0), axis=-1) * fps
             speed = np.minimum(np.concatenate([step[:1], step]), np.concatenate([step, step[-1:]]))
-        c = (height < contact_height(options) * torso) & (speed < options.contact_speed * torso)
+        near = height < contact_height(options) * torso
+        c = near & (speed < options.contact_speed * torso)
+        if options.support_speed:
+            alone = lowest[1 - k] > SUPPORT_HEIGHTS[1] * torso
+            c |= near & alone & (speed < options.support_speed * torso)
         contacts[:, k] = _clean_spans(c, min_len=3, max_gap=2)
     return contacts
 
@@ -666,7 +686,6 @@ def lock_feet(joints, contacts, target_lengths, options):
 # swinging foot down.
 STEP_RAMP_S = 1.0 / 6.0  # the arc starts and ends this long before and after the swing
 STEP_SMOOTHING_S = 1.0 / 16.0  # Gaussian sigma on the raise
-SUPPORT_HEIGHTS = (0.01, 0.04)  # torso lengths: the other foot takes the weight fully below the first, not above the second
 
 
 def step_swinging_feet(joints, contacts, target_lengths, fps, options):
@@ -691,7 +710,6 @@ def step_swinging_feet(joints, contacts, target_lengths, fps, options):
     sides = ("left", "right")
     for k, side in enumerate(sides):
         foot = list(FOOT_JOINTS[side])
-        hip, knee, ankle = LEG_CHAINS[side]
         low = joints[:, foot, 2].min(axis=1)
         step = np.linalg.norm(np.diff(joints[:, foot, :2].mean(axis=1), axis=0), axis=-1) * fps
         speed = np.maximum(np.concatenate([step[:1], step]), np.concatenate([step, step[-1:]]))
@@ -706,17 +724,8 @@ def step_swinging_feet(joints, contacts, target_lengths, fps, options):
         raise_by = gaussian_smooth(raise_by, STEP_SMOOTHING_S * fps) * gaussian_smooth(support, STEP_SMOOTHING_S * fps)
         raise_by[contacts[:, k]] = 0.0
         rows = np.nonzero(raise_by > 0)[0]
-        if not len(rows):
-            continue
-        target = joints[rows, ankle].copy()
-        target[:, 2] += raise_by[rows]
-        la, lb = target_lengths[BONE_OF[(hip, knee)]], target_lengths[BONE_OF[(knee, ankle)]]
-        new_knee, new_ankle = two_bone_ik(joints[rows, hip], joints[rows, knee], joints[rows, ankle], target, la, lb)
-        moved = new_ankle - joints[rows, ankle]
-        out[rows, knee] = new_knee
-        out[rows, ankle] = new_ankle
-        for j in foot[1:]:
-            out[rows, j] = joints[rows, j] + moved
+        if len(rows):
+            _raise_foot(out, joints, rows, side, raise_by[rows], target_lengths)
     return out
 
 

@@ -90,7 +90,7 @@ def planted_feet(joints, fps):
     feet = list(FOOT_JOINTS["left"] + FOOT_JOINTS["right"])
     joints[..., 2] -= np.percentile(joints[:, feet, 2].min(axis=1), 5.0)
     torso = float(np.median(torso_length(joints)))
-    bounds = LiftOptions(contact_height=MOCAP_CONTACT_HEIGHT, contact_speed=MOCAP_CONTACT_SPEED)
+    bounds = LiftOptions(contact_height=MOCAP_CONTACT_HEIGHT, contact_speed=MOCAP_CONTACT_SPEED, support_speed=None)
     return detect_contacts(joints, fps, torso, bounds)
 
 
@@ -152,3 +152,21 @@ def off_floor(joints, above=0.01):
     height's 99th percentile (metres): how often, and how far, a lifted dancer floats."""
     low = lowest_foot_height(joints)
     return float((low > above).mean()), float(np.percentile(low, 99))
+
+
+def low_foot_travel(joints, fps, height=0.05):
+    """How far the feet move along the floor: the horizontal distance each foot's heel-to-toe
+    midpoint moves between two frames on which its heel or toe is within `height` torso lengths
+    of z = 0, both feet summed, in torso lengths per second of the sequence. Unlike a share of
+    sliding frames it cannot fall by a foot held still and then rushed (a lock that cannot reach)."""
+    joints = np.asarray(joints, dtype=np.float64)
+    if len(joints) < 2:
+        return 0.0
+    torso = float(np.median(torso_length(joints)))
+    total = 0.0
+    for side in "LR":
+        points = [J[side + "Heel"], J[side + "BigToe"]]
+        low = np.any(joints[:, points, 2] <= height * torso, axis=1)
+        step = np.linalg.norm(np.diff(joints[:, points, :2].mean(axis=1), axis=0), axis=-1)
+        total += step[low[1:] & low[:-1]].sum()
+    return float(total / torso / ((len(joints) - 1) / fps))

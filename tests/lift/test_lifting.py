@@ -314,3 +314,41 @@ def test_the_smoothed_floor_stops_the_body_bobbing_and_keeps_the_feet_on_the_flo
         sole = smooth.joints[:, list(lifting.FOOT_JOINTS[side]), 2].min(axis=1)
         assert smooth.contacts[:, k].mean() > 0.5 and np.abs(sole[smooth.contacts[:, k]]).max() < 1e-3  # a straight leg: within a mm
     assert np.allclose(bone_lengths(smooth.joints), lengths[None], atol=1e-6)
+
+
+def _gliding_on_the_right_foot(n, speed_torso, left_up=True):
+    """The standing figure carried sideways at `speed_torso` torso lengths a second, its right foot along the
+    floor with it; the left leg swung 40 degrees forward (its foot well off the floor) unless left_up is False."""
+    rest, standing = _standing(n)
+    torso = float(lifting.torso_length(rest[None])[0])
+    joints = _swing_left_leg(standing, np.full(n, 40.0)) if left_up else standing.copy()
+    joints[..., 0] += (speed_torso * torso / 24.0 * np.arange(n))[:, None]
+    return joints, torso
+
+
+def test_a_foot_that_is_the_only_support_is_planted_though_it_glides_and_the_lock_holds_it():
+    n, fps = 30, 24.0
+    options = LiftOptions()
+    assert options.contact_speed < 1.5 < options.support_speed < 3.0
+    joints, torso = _gliding_on_the_right_foot(n, 1.5)
+    left = list(lifting.FOOT_JOINTS["left"])
+    assert joints[:, left, 2].min() > lifting.SUPPORT_HEIGHTS[1] * torso  # the other foot is clearly up
+    planted = lifting.detect_contacts(joints, fps, torso, options)
+    assert planted[:, 1].all() and not planted[:, 0].any()
+    # only as the only support: not without the rule, nor with the left foot down too, nor gliding twice as fast
+    assert not lifting.detect_contacts(joints, fps, torso, LiftOptions(support_speed=0.0))[:, 1].any()
+    both_down, _ = _gliding_on_the_right_foot(n, 1.5, left_up=False)
+    assert not lifting.detect_contacts(both_down, fps, torso, options)[:, 1].any()
+    fast, _ = _gliding_on_the_right_foot(n, 3.0)
+    assert not lifting.detect_contacts(fast, fps, torso, options)[:, 1].any()
+    # the lock holds the planted foot at one spot while the body glides on, as far as the leg reaches
+    # (a third of a second here: the body travels half a torso length)
+    short, _ = _gliding_on_the_right_foot(8, 1.5)
+    planted = lifting.detect_contacts(short, fps, torso, options)
+    assert planted[:, 1].all()
+    locked = lifting.lock_feet(short, planted, bone_lengths(short[0]), options)
+    ankle = locked[:, J["RAnkle"], :2]
+    assert np.abs(ankle - ankle[0]).max() < 1e-3 * torso
+    assert np.ptp(short[:, J["RAnkle"], 0]) > 0.4 * torso  # where it glided before
+    assert np.array_equal(locked[:, J["MidHip"]], short[:, J["MidHip"]])
+    assert np.allclose(bone_lengths(locked), bone_lengths(short[0])[None], atol=1e-9)
