@@ -102,10 +102,13 @@ def measure(pred, truth, fps, planted):
 
 def floor_measures(joints, fps):
     """How a lifted dancer meets the floor (z = 0): the share of low heel-or-toe foot-frames that
-    slide (core.metrics.feet.foot_sliding_3d), the hip's vertical jerk (torso lengths / s^3), the
-    share of frames with no foot within 1 cm of the floor and the lowest foot's 99th percentile."""
+    slide (core.metrics.feet.foot_sliding_3d) and how far the low feet travel a second, the hip's
+    vertical jerk (torso lengths / s^3), the share of frames with no foot within 1 cm of the floor
+    and the lowest foot's 99th percentile."""
+    found = foot_sliding_3d(joints, fps)
     share, p99 = quality.off_floor(joints)
-    return {**sliding(joints, fps), "low_foot_travel": quality.low_foot_travel(joints, fps),
+    return {"foot_sliding": found["ratio"], "foot_sliding_contacts": found["contact_frames"],
+            "low_foot_travel": per_second(found["travel"], joints, fps),
             "hip_height_jerk": quality.hip_height_jerk(joints, fps), "off_floor": share, "off_floor_p99_cm": 100 * p99}
 
 
@@ -114,11 +117,11 @@ def sliding(joints, fps, height=SLIDING_BANDS[0], key="foot_sliding", ground=0.0
     return {key: found["ratio"], key + "_contacts": found["contact_frames"]}
 
 
-def _on_own_floor(truth):
-    """The capture with its lowest foot's 5th percentile on z = 0 (its markers float)."""
-    out = truth.copy()
-    out[..., 2] -= np.percentile(quality.lowest_foot_height(truth), 5.0)
-    return out
+def per_second(amount, joints, fps):
+    """`amount` over the sequence's duration. Low-foot travel (foot_sliding_3d's "travel", torso
+    lengths the down feet moved) per second: unlike the sliding share it cannot fall by a foot
+    held still and then rushed (a lock that cannot reach)."""
+    return amount / ((len(joints) - 1) / fps) if len(joints) > 1 else 0.0
 
 
 def truth_measures(truth, fps, planted, poses):
@@ -128,7 +131,7 @@ def truth_measures(truth, fps, planted, poses):
             "bone_cv": bone_length_cv(truth), "foot_pitch_deg": float(np.median(quality.foot_pitch(truth))),
             # the capture on its own floor (its markers float), and its 2D mid-hip's bob in the view
             **sliding(truth, fps, ground="auto"),
-            "low_foot_travel": quality.low_foot_travel(_on_own_floor(truth), fps),
+            "low_foot_travel": per_second(foot_sliding_3d(quality.on_own_floor(truth), fps)["travel"], truth, fps),
             "hip_height_jerk": quality.hip_height_jerk(truth, fps),
             "root_2d_jerk": quality.height_jerk(poses[:, MID_HIP, 1], fps)}
 

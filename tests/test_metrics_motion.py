@@ -35,6 +35,10 @@ def test_a_planted_foot_that_slides_is_counted():
         assert left["skating_frames"] == left["contact_frames"] > 0
         assert result["per_foot"]["right"]["skating_frames"] == 0
         assert result["ratio"] == pytest.approx(0.5, abs=0.02)
+    # how far the down feet moved, in torso lengths: the sliding foot's 3 cm a frame, the standing one's nothing
+    travel = foot_skating_3d(joints, FPS)["travel"]
+    assert travel == pytest.approx(0.03 * (len(joints) - 1) / torso_length(joints), rel=1e-9)
+    assert foot_skating_3d(still(), FPS)["travel"] == 0.0
 
 
 def test_3d_ground_can_be_found_from_the_feet():

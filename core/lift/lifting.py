@@ -24,7 +24,7 @@ with two-bone IK, and a low foot swinging fast between plants is raised to step 
 floor rather than slide along it.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -493,6 +493,18 @@ def place_on_floor(joints, fps, torso, options):
     and held within MAX_FLOOR_FLOAT above and MAX_FLOOR_SINK under the unsmoothed one (torso
     lengths): the lowest foot may end a little above the floor or under it (lift() raises it
     back onto it)."""
+    return _shifted(joints, floor_shifts(joints, fps, torso, options)[1])
+
+
+def _shifted(joints, shift):
+    out = joints.copy()
+    out[:, :, 2] += shift[:, None]
+    return out
+
+
+def floor_shifts(joints, fps, torso, options):
+    """(per-frame shift, the shift place_on_floor applies): each (N,), how far each frame is
+    moved up; the two are the same without options.floor_smoothing_s."""
     feet = list(FOOT_JOINTS["left"] + FOOT_JOINTS["right"])
     low = joints[:, feet, 2].min(axis=1)
     window = max(3, int(round(2.0 * fps)) | 1)
@@ -504,14 +516,12 @@ def place_on_floor(joints, fps, torso, options):
     if not options.keep_jumps:
         lift[:] = 0.0
     shift = lift - low  # lowest foot ends at `lift` (0 when grounded)
-    if options.floor_smoothing_s:
-        # the per-frame shift follows the lifted feet's height noise and doubled the hip's vertical
-        # jerk (held-out mocap: 191 against the capture's 79 torso lengths / s^3; smoothed 110)
-        smooth = gaussian_smooth(shift, options.floor_smoothing_s * fps)
-        shift = np.clip(smooth, shift - MAX_FLOOR_SINK * torso, shift + MAX_FLOOR_FLOAT * torso)
-    out = joints.copy()
-    out[:, :, 2] += shift[:, None]
-    return out
+    if not options.floor_smoothing_s:
+        return shift, shift
+    # the per-frame shift follows the lifted feet's height noise and doubled the hip's vertical
+    # jerk (held-out mocap: 191 against the capture's 79 torso lengths / s^3; smoothed 110)
+    smooth = gaussian_smooth(shift, options.floor_smoothing_s * fps)
+    return shift, np.clip(smooth, shift - MAX_FLOOR_SINK * torso, shift + MAX_FLOOR_FLOAT * torso)
 
 
 def raise_feet_onto_floor(joints, target_lengths):
@@ -820,9 +830,9 @@ def lift(poses, target_lengths, fps, options=None, data_lengths=None):
         joints = fold_knees_forward(joints)
     # contacts are found with the lowest foot on the floor in every frame; the body then takes
     # the smoothed floor, which the lock puts the planted feet back onto
-    contacts = detect_contacts(place_on_floor(joints, fps, torso_t, replace(options, floor_smoothing_s=None)),
-                               fps, torso_t, options)
-    joints = place_on_floor(joints, fps, torso_t, options)
+    per_frame, shift = floor_shifts(joints, fps, torso_t, options)
+    contacts = detect_contacts(_shifted(joints, per_frame), fps, torso_t, options)
+    joints = _shifted(joints, shift)
     if options.lock_feet:
         if options.travel_depth:
             joints = travel_in_depth(joints, contacts, fps, options.depth_leak_s)

@@ -79,6 +79,14 @@ def depth_flips_per_second(joints, fps, depth=0.4):
 MOCAP_CONTACT_HEIGHT, MOCAP_CONTACT_SPEED = 0.10, 0.8
 
 
+def on_own_floor(joints):
+    """A copy of (T, 25, 3) motion capture moved down so its lowest foot point's 5th percentile
+    is at z = 0 (its markers hold the soles a little above or below the floor)."""
+    out = np.array(joints, dtype=np.float64)
+    out[..., 2] -= np.percentile(lowest_foot_height(out), 5.0)
+    return out
+
+
 def planted_feet(joints, fps):
     """(T, 2) bool, columns (left, right): where a motion-capture foot is planted, by the
     lifter's contact test (core.lift.lifting.detect_contacts) with fixed bounds (lowest foot
@@ -86,9 +94,7 @@ def planted_feet(joints, fps):
     the lifter's defaults until 2026-12-24, kept so the figures stay comparable whatever the
     lifter's own) and the floor at the 5th percentile of the lowest foot point (mocap
     markers float a little)."""
-    joints = np.array(joints, dtype=np.float64)
-    feet = list(FOOT_JOINTS["left"] + FOOT_JOINTS["right"])
-    joints[..., 2] -= np.percentile(joints[:, feet, 2].min(axis=1), 5.0)
+    joints = on_own_floor(joints)
     torso = float(np.median(torso_length(joints)))
     bounds = LiftOptions(contact_height=MOCAP_CONTACT_HEIGHT, contact_speed=MOCAP_CONTACT_SPEED, support_speed=None)
     return detect_contacts(joints, fps, torso, bounds)
@@ -153,20 +159,3 @@ def off_floor(joints, above=0.01):
     low = lowest_foot_height(joints)
     return float((low > above).mean()), float(np.percentile(low, 99))
 
-
-def low_foot_travel(joints, fps, height=0.05):
-    """How far the feet move along the floor: the horizontal distance each foot's heel-to-toe
-    midpoint moves between two frames on which its heel or toe is within `height` torso lengths
-    of z = 0, both feet summed, in torso lengths per second of the sequence. Unlike a share of
-    sliding frames it cannot fall by a foot held still and then rushed (a lock that cannot reach)."""
-    joints = np.asarray(joints, dtype=np.float64)
-    if len(joints) < 2:
-        return 0.0
-    torso = float(np.median(torso_length(joints)))
-    total = 0.0
-    for side in "LR":
-        points = [J[side + "Heel"], J[side + "BigToe"]]
-        low = np.any(joints[:, points, 2] <= height * torso, axis=1)
-        step = np.linalg.norm(np.diff(joints[:, points, :2].mean(axis=1), axis=0), axis=-1)
-        total += step[low[1:] & low[:-1]].sum()
-    return float(total / torso / ((len(joints) - 1) / fps))

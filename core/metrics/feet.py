@@ -32,24 +32,26 @@ def running_percentile(values, window, q):
 
 
 def _skating(heights, horizontal, ground, fps, height, speed, down=np.all):
-    """heights: (T, 2 points) per foot; horizontal: (T, 2 points, H) positions. `down`:
+    """(down frame pairs, skating ones, distance moved over the down pairs) of one foot.
+    heights: (T, 2 points) per foot; horizontal: (T, 2 points, H) positions. `down`:
     np.all (heel and toe both on the floor) or np.any (either)."""
     contact = down(heights - ground[:, None] <= height, axis=1)
     step = np.linalg.norm(np.diff(horizontal.mean(axis=1), axis=0), axis=-1)  # per frame
     limit = speed * REFERENCE_FPS / fps
     both = contact[1:] & contact[:-1]
     skating = both & (step > limit)
-    return int(both.sum()), int(skating.sum())
+    return int(both.sum()), int(skating.sum()), float(step[both].sum())
 
 
 def _summary(counts):
-    contact = sum(c for c, _ in counts.values())
-    skate = sum(s for _, s in counts.values())
+    contact = sum(c for c, _, _ in counts.values())
+    skate = sum(s for _, s, _ in counts.values())
     return {
         "ratio": skate / contact if contact else 0.0,
         "contact_frames": contact,
         "skating_frames": skate,
-        "per_foot": {foot: {"contact_frames": c, "skating_frames": s} for foot, (c, s) in counts.items()},
+        "travel": sum(d for _, _, d in counts.values()),  # torso lengths the down feet moved, both summed
+        "per_foot": {foot: {"contact_frames": c, "skating_frames": s} for foot, (c, s, _) in counts.items()},
     }
 
 
