@@ -22,7 +22,8 @@ def _floor(tmp_path, name, *options):
 
 def test_the_floor_figures_tell_the_old_lift_from_todays(tmp_path):
     now = _floor(tmp_path, "now")
-    old = _floor(tmp_path, "old", "--option", "step_feet=0", "--option", "floor_smoothing_s=0")
+    old = _floor(tmp_path, "old", "--option", "step_feet=0", "--option", "floor_smoothing_s=0", "--option",
+                 "support_speed=0")  # the 23rd session's lift
     for style in ("salsa", "pop"):
         a, b = now[style]["learned"], old[style]["learned"]
         assert now[style]["frames"] == 2 * 96 and now[style]["seeds"] == 2

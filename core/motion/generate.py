@@ -1,7 +1,7 @@
 """From a duration, a style timeline and a seed to a sequence of 2D poses:
 GP noise -> numpy generator -> output filter -> body units -> neck and mid-hip on their
 pairs' midpoints -> joint-angle equaliser ->
-beat sync or resampling to the requested fps -> planted feet."""
+the only support's glide off -> beat sync or resampling to the requested fps -> planted feet."""
 
 import math
 from dataclasses import dataclass
@@ -20,6 +20,7 @@ from .midpoints import centre_limbs
 from .output_filter import apply_output_filter
 from .runtime import FRAMES_PER_STEP
 from .smoothing import smooth_poses
+from .support_glide import hold_support
 
 MIN_DURATION = 0.5
 DEFAULT_FPS = 24.0
@@ -94,7 +95,8 @@ def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foo
                    equalise=True):
     """Generate a dance of `duration` seconds. `segments`: the style timeline (list of
     core.music.timeline.Segment). `foot_lock`: hold planted feet still in 2D
-    (core.motion.foot_contact). `beats`: the music's beats (core.music.beats.SongBeats, or
+    and keep a foot that is the only support from gliding with the body
+    (core.motion.foot_contact, core.motion.support_glide). `beats`: the music's beats (core.music.beats.SongBeats, or
     beat times in s); with `beat_sync` the motion is time-warped onto them
     (core.motion.beat_sync). `equalise`: apply the weights' joint-angle band gains, when they
     have them (core.motion.equaliser). Same seed and inputs give the same poses, bit for bit."""
@@ -125,6 +127,8 @@ def generate_dance(runtime, duration, seed, segments, fps=None, smooth=True, foo
             # the hip-path curve carries the whole body, planted feet too: their contacts are
             # found on the equalised dance back on the network's own hip path, then held
             planted = poses + (hips - poses[:, MID_HIP])[:, None, :]
+    if foot_lock:
+        poses, planted = hold_support(poses, model_fps, also=planted)
     n_out = max(1, int(round(duration * fps_out)))
     beat_times, times, report = _beat_times(beats), None, None
     if beat_times is not None and beat_sync:
