@@ -33,10 +33,10 @@ RAISED_FULL = 0.20
 RECENTRE_SECONDS = 8.0  # sigma of the shift's slow part, which stays
 
 
-def support_weights(poses, fps, line=None):
+def support_weights(poses, fps):
     """{'left', 'right': (T,)} how much each foot is the only support: low itself while the
-    other is raised. `line`: ground_line(poses, fps), when the caller has it."""
-    ground, scale = ground_line(poses, fps) if line is None else line
+    other is raised."""
+    ground, scale = ground_line(poses, fps)
     height = {side: (poses[:, joints, 1].min(axis=1) - ground) / scale for side, joints in SOLES.items()}
     out = {}
     for side, other in (("left", "right"), ("right", "left")):
@@ -46,21 +46,27 @@ def support_weights(poses, fps, line=None):
     return out
 
 
-def glide_offset(poses, fps):
-    """(T,) the sideways shift that takes the only support's glide with the body off."""
+def support_glide(poses, fps):
+    """(T - 1,) per frame step, the signed sideways step the only support shares with the
+    mid-hip, weighted by how much that foot is the only support (the glide taken off)."""
     poses = np.asarray(poses, dtype=np.float64)
-    offset = np.zeros(len(poses))
+    glide = np.zeros(max(len(poses) - 1, 0))
     if len(poses) < 2:
-        return offset
+        return glide
     weights = support_weights(poses, fps)
     hip_step = np.diff(poses[:, MID_HIP, 0])
-    glide = np.zeros(len(poses) - 1)
     for side, joints in SOLES.items():
         foot_step = np.diff(poses[:, joints, 0].mean(axis=1))
         together = np.sign(foot_step) == np.sign(hip_step)
         shared = np.where(together, np.sign(foot_step) * np.minimum(np.abs(foot_step), np.abs(hip_step)), 0.0)
         glide += np.minimum(weights[side][1:], weights[side][:-1]) * shared
-    offset[1:] = -np.cumsum(glide)
+    return glide
+
+
+def glide_offset(poses, fps):
+    """(T,) the sideways shift that takes the only support's glide with the body off."""
+    offset = np.zeros(len(poses))
+    offset[1:] = -np.cumsum(support_glide(poses, fps))
     return offset - gaussian_smooth(offset, RECENTRE_SECONDS * fps)
 
 

@@ -6,7 +6,7 @@ from core.cli.generate import DEFAULT_GENERATOR
 
 from core.motion.generate import generate_dance
 from core.motion.runtime import GeneratorRuntime
-from core.motion.support_glide import glide_offset, hold_support, support_weights
+from core.motion.support_glide import glide_offset, hold_support, support_glide, support_weights
 from core.music.timeline import single_style
 from core.skeleton import JOINT_INDEX as J
 
@@ -98,15 +98,7 @@ def test_generated_dances_keep_their_only_support_from_gliding(shipped):
     """The shipped generator's ballet: while one foot is raised, the other and the hip travel
     sideways together far less with the step than without (foot_lock off skips it)."""
     def shared_glide(poses):
-        weights = support_weights(poses.astype(np.float64), FPS)
-        hip = np.diff(poses[:, J["MidHip"], 0])
-        total = 0.0
-        for side, foot in (("left", LEFT_SOLE), ("right", [J["RHeel"], J["RBigToe"]])):
-            step = np.diff(poses[:, foot, 0].mean(axis=1))
-            together = np.sign(step) == np.sign(hip)
-            w = np.minimum(weights[side][1:], weights[side][:-1])
-            total += np.sum(w * together * np.minimum(np.abs(step), np.abs(hip)))
-        return total
+        return np.abs(support_glide(poses, FPS)).sum()
 
     kept, held = [], []
     for seed in range(2):
